@@ -1,0 +1,43 @@
+"""Benchmarks behind ``labgyro bench TARGET``: measured figures next to a baseline, as ratios.
+
+Every target returns a list of :class:`BenchmarkResult`; ``labgyro bench TARGET --json``
+prints ``{"benchmarks": [{"name", "value", "unit", "baseline", "ratio"}, ...]}``. Timings
+are measured here, never asserted in tests (see manuals/performance.md).
+"""
+
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+
+
+@dataclass(frozen=True)
+class BenchmarkResult:
+    """One measured figure.
+
+    Attributes:
+        name: what was measured.
+        value: the figure, in ``unit``.
+        unit: e.g. "path-steps/s" or "s".
+        baseline: the same figure for the reference it is compared with (None if none).
+        ratio: value / baseline for rates, baseline / value for durations: > 1 means better.
+    """
+
+    name: str
+    value: float
+    unit: str
+    baseline: float | None = None
+    ratio: float | None = None
+
+    def as_dict(self) -> dict:
+        """The JSON form."""
+        return asdict(self)
+
+
+def best_time(function: Callable[[], object], *, repeat: int = 3) -> float:
+    """Shortest wall time of ``repeat`` calls of ``function``, s."""
+    times = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        function()
+        times.append(time.perf_counter() - start)
+    return min(times)
