@@ -27,11 +27,17 @@ from labgyro.ring.geometry import (
     ThinRingWarning,
     preset,
 )
-from labgyro.ring.mass import mismatch_mass_matrix, point_mass_matrix, point_mass_ratio
+from labgyro.ring.mass import (
+    mismatch_mass_matrix,
+    point_mass_matrix,
+    point_mass_ratio,
+    validated_mass_matrix,
+)
 from labgyro.ring.modal import (
     ModalSystem,
     NaturalFrequencies,
     drive_resonance,
+    first_order_matrix,
     modal_force,
     modal_system,
     natural_frequencies,
@@ -49,6 +55,7 @@ __all__ = [
     "ThinRingWarning",
     "calibrate_radial_support",
     "drive_resonance",
+    "first_order_matrix",
     "mismatch_mass_matrix",
     "modal_force",
     "modal_system",
@@ -59,4 +66,5 @@ __all__ = [
     "ring_constants",
     "stiffness_determinant",
     "stiffness_parameters",
+    "validated_mass_matrix",
 ]

@@ -63,3 +63,15 @@ def point_mass_matrix(
     if tangential:
         added = radial + np.array([[s * s, -c * s], [-c * s, c * c]]) / mode**2
     return np.eye(2) + mu * added
+
+
+def validated_mass_matrix(mass_matrix: np.ndarray) -> np.ndarray:
+    """``mass_matrix`` as a float array, if it is a finite, symmetric, positive definite 2 x 2."""
+    mass = np.asarray(mass_matrix, dtype=float)
+    if mass.shape != (2, 2) or not np.all(np.isfinite(mass)):
+        raise InputError(f"mass matrix {mass_matrix!r} must be a finite 2 x 2 array")
+    if not np.allclose(mass, mass.T, rtol=1e-12, atol=0.0):
+        raise InputError(f"mass matrix {mass.tolist()} must be symmetric")
+    if np.min(np.linalg.eigvalsh(mass)) <= 0.0:
+        raise InputError(f"mass matrix {mass.tolist()} must be positive definite")
+    return mass

@@ -13,7 +13,6 @@ form uses the thesis's state order X = [q1, q1', q2, q2'] (Section 3.3).
 """
 
 import math
-import numbers
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -23,6 +22,8 @@ from scipy import optimize
 from labgyro.errors import InputError, NumericalError
 from labgyro.ring.constants import RingConstants
 from labgyro.ring.geometry import RingGeometry
+from labgyro.ring.mass import validated_mass_matrix
+from labgyro.validation import require_finite, require_non_negative
 
 #: Largest relative disagreement allowed between the polynomial's and the eigenvalues' frequencies.
 CROSS_CHECK_TOLERANCE = 1e-7
@@ -55,14 +56,7 @@ class ModalSystem:
 
     def first_order_matrix(self) -> np.ndarray:
         """A of X' = A X for X = [q1, q1', q2, q2'] (m, m/s)."""
-        mass_inverse = np.linalg.inv(self.mass)
-        minus_stiffness = -mass_inverse @ self.stiffness
-        minus_velocity = -mass_inverse @ self.velocity_matrix
-        matrix = np.zeros((4, 4))
-        matrix[0, 1] = matrix[2, 3] = 1.0
-        matrix[1::2, 0::2] = minus_stiffness
-        matrix[1::2, 1::2] = minus_velocity
-        return matrix
+        return first_order_matrix(self.mass, self.velocity_matrix, self.stiffness)
 
     def characteristic_polynomial(self) -> np.ndarray:
         """Coefficients (highest power first) of det(M L^2 + (G + D) L + K) in L, 1/s."""
@@ -93,6 +87,26 @@ class ModalSystem:
         return np.linalg.inv(dynamic)
 
 
+def first_order_matrix(
+    mass: np.ndarray, velocity: np.ndarray, stiffness: np.ndarray, *, kinematic: bool = True
+) -> np.ndarray:
+    """The 4 x 4 matrix of X' = A X for M q'' + C q' + K q = 0, X = [q1, q1', q2, q2'].
+
+    Rows 1 and 3 (q'') hold -M^-1 K and -M^-1 C; rows 0 and 2 hold the kinematic
+    identity q' = q' unless ``kinematic`` is False (as for a diffusion matrix, whose
+    noise enters the accelerations only). The arrays may carry leading batch axes.
+    """
+    mass_inverse = np.linalg.inv(mass)
+    stiffness, velocity = np.broadcast_arrays(stiffness, velocity)
+    batch = np.broadcast_shapes(mass_inverse.shape[:-2], stiffness.shape[:-2])
+    matrix = np.zeros((*batch, 4, 4))
+    if kinematic:
+        matrix[..., 0, 1] = matrix[..., 2, 3] = 1.0
+    matrix[..., 1::2, 0::2] = -mass_inverse @ stiffness
+    matrix[..., 1::2, 1::2] = -mass_inverse @ velocity
+    return matrix
+
+
 def modal_system(
     constants: RingConstants,
     *,
@@ -109,12 +123,10 @@ def modal_system(
     frequencies of the undamped system at the same rate and mass unless
     ``damping_frequencies`` (rad/s) are given.
     """
-    _check_finite("table rate", rate, "rad/s")
-    _check_finite("rate derivative", rate_derivative, "rad/s^2")
-    _check_finite("damping ratio", damping_ratio, "")
-    if damping_ratio < 0.0:
-        raise InputError(f"damping ratio {damping_ratio!r} must be >= 0")
-    mass = np.eye(2) if mass_matrix is None else _checked_mass(mass_matrix)
+    require_finite("table rate", rate, "rad/s")
+    require_finite("rate derivative", rate_derivative, "rad/s^2")
+    require_non_negative("damping ratio", damping_ratio)
+    mass = np.eye(2) if mass_matrix is None else validated_mass_matrix(mass_matrix)
     coupling = 2.0 * rate * constants.gamma
     gyroscopic = np.array([[0.0, -coupling], [coupling, 0.0]])
     diagonal = constants.stiffness(rate)
@@ -177,8 +189,8 @@ def modal_force(geometry: RingGeometry, force: float, angle: float) -> np.ndarra
     F = force [cos(n angle), sin(n angle)] / m_q: the force's virtual work on each
     coordinate per unit modal mass.
     """
-    _check_finite("force", force, "N")
-    _check_finite("force angle", angle, "rad")
+    require_finite("force", force, "N")
+    require_finite("force angle", angle, "rad")
     n = geometry.mode
     return force * np.array([math.cos(n * angle), math.sin(n * angle)]) / geometry.modal_mass
 
@@ -211,19 +223,3 @@ def _biquadratic_frequencies(mass: np.ndarray, s: float, g: float) -> NaturalFre
     upper = middle + math.sqrt(max(discriminant, 0.0))
     lower_squared, upper_squared = sorted((2.0 * s * s / upper, upper / (2.0 * determinant)))
     return NaturalFrequencies(math.sqrt(lower_squared), math.sqrt(upper_squared))
-
-
-def _checked_mass(mass_matrix: np.ndarray) -> np.ndarray:
-    mass = np.asarray(mass_matrix, dtype=float)
-    if mass.shape != (2, 2) or not np.all(np.isfinite(mass)):
-        raise InputError(f"mass matrix {mass_matrix!r} must be a finite 2 x 2 array")
-    if not np.allclose(mass, mass.T, rtol=1e-12, atol=0.0):
-        raise InputError(f"mass matrix {mass.tolist()} must be symmetric")
-    if np.min(np.linalg.eigvalsh(mass)) <= 0.0:
-        raise InputError(f"mass matrix {mass.tolist()} must be positive definite")
-    return mass
-
-
-def _check_finite(label: str, value: float, unit: str) -> None:
-    if not (isinstance(value, numbers.Real) and math.isfinite(value)):
-        raise InputError(f"{label} {value!r} {unit}".rstrip() + " must be a finite number")

@@ -1,0 +1,294 @@
+"""Ensembles of sample paths of the ring SDE: many paths and parameter sets in one call.
+
+The state of P parameter sets x N paths is advanced together, step by step, as one
+batched matrix product per step (see :mod:`labgyro.stochastic.schemes`); the noise is
+drawn in chunks per path (:class:`~labgyro.stochastic.noise.BrownianMotion`), so a run
+with the same seed sees the same Brownian path whatever the scheme, which makes
+side-by-side comparisons (thesis Figures 4.1-4.5) exact. Memory stays bounded: only
+every ``stride``-th state is kept, and only if asked for.
+"""
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from enum import StrEnum
+
+import numpy as np
+
+from labgyro.errors import InputError
+from labgyro.stochastic.model import Interpretation, RingSDE
+from labgyro.stochastic.noise import BrownianMotion
+from labgyro.stochastic.schemes import Scheme, noise_coefficients, stencil_rows, stencils
+from labgyro.validation import require_positive
+
+#: The thesis's initial condition (Section 4.1): q1 = 1e-5 m, everything else at rest.
+THESIS_INITIAL_STATE = (1e-5, 0.0, 0.0, 0.0)
+#: The fewest steps the rate ramp may be resolved with.
+MINIMUM_RAMP_STEPS = 10
+#: The most memory that kept trajectories may take, bytes.
+MEMORY_LIMIT = 2 * 1024**3
+CHUNK_STEPS = 256
+
+
+class Keep(StrEnum):
+    """What a simulation keeps besides the final state and divergence times."""
+
+    SUMMARY = "summary"  # energy norm of every path and the ensemble second moment, per record
+    DECIMATED = "decimated"  # and the states at the record times
+    ALL = "all"  # and the state after every step
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """Sample paths of one scheme, for P parameter sets x N paths.
+
+    Attributes:
+        scheme, interpretation: how the SDE was integrated and read.
+        damping_ratio, intensity: the P parameter sets (zeta, mu0).
+        dt: step, s. steps: steps asked for. completed_steps: steps done (fewer if aborted).
+        seed: the seed of the Brownian paths.
+        times: record times, s, shape (R,).
+        energy_norm: sqrt(w0^2 |q|^2 + |q'|^2) at the record times, m/s, shape (P, N, R).
+        second_moment: mean over paths of X X^T at the record times, shape (P, R, 4, 4).
+        states: X at the record times, shape (P, N, R, 4), or None (``Keep.SUMMARY``).
+        final_state: X after the last completed step, shape (P, N, 4).
+        diverged_at: time of the first non-finite state, s, NaN if none, shape (P, N).
+        settled_after: time from which the rate profile is constant, s.
+        stationary_frequency: w0 = sqrt(kappa1), rad/s, the scale of the energy norm.
+    """
+
+    scheme: Scheme
+    interpretation: Interpretation
+    damping_ratio: np.ndarray
+    intensity: np.ndarray
+    dt: float
+    steps: int
+    completed_steps: int
+    seed: int
+    times: np.ndarray
+    energy_norm: np.ndarray
+    second_moment: np.ndarray
+    states: np.ndarray | None
+    final_state: np.ndarray
+    diverged_at: np.ndarray
+    settled_after: float
+    stationary_frequency: float
+
+    @property
+    def aborted(self) -> bool:
+        """True if the run was stopped before its last step."""
+        return self.completed_steps < self.steps
+
+    def growth_rate(self, after: float | None = None) -> np.ndarray:
+        """Exponential rate of the energy norm, 1/s, per path, shape (P, N).
+
+        The least-squares slope of log(energy_norm) against time over the records from
+        ``after`` (default: when the rate profile has settled). For the noiseless exact
+        solution it is -zeta w0. NaN where the path diverged.
+        """
+        start = self.settled_after if after is None else after
+        use = self.times >= start
+        if np.count_nonzero(use) < 2:
+            use = np.ones_like(self.times, dtype=bool)
+        times = self.times[use]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            logs = np.log(self.energy_norm[..., use])
+        centred = times - times.mean()
+        slope = (logs - logs.mean(axis=-1, keepdims=True)) @ centred / (centred @ centred)
+        return np.where(np.isnan(self.diverged_at), slope, np.nan)
+
+    def final_amplitude(self) -> np.ndarray:
+        """Amplitude of the final state in the energy norm, m: sqrt(|q|^2 + |q'|^2 / w0^2)."""
+        return energy_norm(self.final_state, self.stationary_frequency) / self.stationary_frequency
+
+
+def energy_norm(states: np.ndarray, stationary_frequency: float) -> np.ndarray:
+    """sqrt(w0^2 (q1^2 + q2^2) + q1'^2 + q2'^2) of states [..., 4], m/s."""
+    positions, velocities = states[..., 0::2], states[..., 1::2]
+    return np.sqrt(
+        stationary_frequency**2 * np.sum(positions**2, axis=-1) + np.sum(velocities**2, axis=-1)
+    )
+
+
+def simulate(
+    sde: RingSDE,
+    *,
+    scheme: Scheme | str,
+    duration: float,
+    steps: int,
+    paths: int = 1,
+    seed: int = 0,
+    initial_state: tuple[float, float, float, float] = THESIS_INITIAL_STATE,
+    records: int = 1000,
+    keep: Keep | str = Keep.DECIMATED,
+    noise: BrownianMotion | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    abort: Callable[[], bool] | None = None,
+) -> SimulationResult:
+    """Integrate ``paths`` sample paths of every parameter set of ``sde`` over ``duration`` (s).
+
+    Args:
+        scheme: ``euler``, ``milstein`` or ``exponential``.
+        duration: simulated time, s; ``steps`` equal steps of dt = duration / steps.
+        paths: sample paths per parameter set; path i sees the same noise in every set.
+        seed: seed of the Brownian paths (ignored when ``noise`` is given).
+        initial_state: X(0) = [q1, q1', q2, q2'] in m and m/s.
+        records: about how many states to keep per path (every ``steps // records``-th).
+        keep: what to keep (:class:`Keep`); ``all`` keeps every step.
+        noise: a Brownian motion to draw from instead of a new one from ``seed`` (e.g. one
+            with ``refinement`` > 1 to see a fine path on this coarser grid).
+        progress: called as progress(completed_steps, steps) after each chunk of steps.
+        abort: called after each chunk; if it returns True the run stops there and the
+            result holds what was computed (``aborted``).
+    """
+    scheme = _enum(Scheme, scheme, "scheme")
+    keep = _enum(Keep, keep, "keep")
+    duration = require_positive("duration", duration, "s")
+    if not (isinstance(steps, int) and steps >= 1):
+        raise InputError(f"number of steps {steps!r} must be an integer >= 1")
+    dt = duration / steps
+    if not (isinstance(records, int) and records >= 1):
+        raise InputError(f"number of records {records!r} must be an integer >= 1")
+    ramp = sde.profile.settled_after
+    if 0.0 < ramp < math.inf and min(ramp, duration) / dt < MINIMUM_RAMP_STEPS:
+        raise InputError(
+            f"{steps} steps of {dt:.3g} s resolve the {ramp:g} s rate ramp with only "
+            f"{min(ramp, duration) / dt:.1f} steps; use at least {MINIMUM_RAMP_STEPS} "
+            f"(steps >= {math.ceil(MINIMUM_RAMP_STEPS * duration / min(ramp, duration))})"
+        )
+    state = np.asarray(initial_state, dtype=float)
+    if state.shape != (4,) or not np.all(np.isfinite(state)):
+        raise InputError(f"initial state {initial_state!r} must be 4 finite numbers (m, m/s)")
+    if noise is None:
+        noise = BrownianMotion(seed, paths)
+    elif noise.paths != paths:
+        raise InputError(f"the noise has {noise.paths} paths, the simulation asks for {paths}")
+    stride = 1 if keep is Keep.ALL else max(1, steps // records)
+    record_count = steps // stride + 1
+    _check_memory(sde.size, paths, record_count, keep)
+
+    integrator = _Integrator(sde, scheme, dt, state, paths, record_count, stride, keep)
+    done = 0
+    while done < steps:
+        count = min(CHUNK_STEPS, steps - done)
+        integrator.advance(done, count, noise.increments(count, dt))
+        done += count
+        if progress is not None:
+            progress(done, steps)
+        if abort is not None and done < steps and abort():
+            break
+    return integrator.result(done, steps, noise.seed)
+
+
+class _Integrator:
+    """The state of a running simulation and its records."""
+
+    def __init__(self, sde, scheme, dt, state, paths, record_count, stride, keep) -> None:
+        self.sde, self.scheme, self.dt, self.stride = sde, scheme, dt, stride
+        sets = sde.size
+        self.state = np.broadcast_to(state[None, :, None], (sets, 4, paths)).copy()
+        self.scratch = np.empty_like(self.state)
+        self.products = np.empty((sets, stencil_rows(scheme), paths))
+        self.w0 = sde.constants.stationary_frequency
+        self.times = np.arange(record_count) * stride * dt
+        self.energy = np.full((sets, paths, record_count), np.nan)
+        self.moment = np.full((sets, record_count, 4, 4), np.nan)
+        self.states = (
+            np.full((sets, paths, record_count, 4), np.nan) if keep != Keep.SUMMARY else None
+        )
+        self.diverged_at = np.full((sets, paths), np.nan)
+        self.settled_stencil = None
+        self._record(0)
+
+    def advance(self, first_step: int, count: int, increments: np.ndarray) -> None:
+        """Take steps first_step .. first_step + count - 1 with increments (paths, count)."""
+        start_times = (first_step + np.arange(count)) * self.dt
+        matrices = self._stencils(start_times)
+        a, b = noise_coefficients(self.sde, self.scheme, np.ascontiguousarray(increments.T))
+        saved = self.state.copy()
+        with np.errstate(over="ignore", invalid="ignore"):
+            self._steps(first_step, matrices, a, b, record=True)
+            bad = ~np.all(np.isfinite(self.state), axis=1) & np.isnan(self.diverged_at)
+            if np.any(bad):
+                self._locate_divergence(first_step, saved, matrices, a, b, bad)
+
+    def _stencils(self, start_times: np.ndarray) -> np.ndarray:
+        settled = self.sde.profile.settled_after
+        if start_times[0] >= settled:
+            if self.settled_stencil is None:
+                self.settled_stencil = stencils(self.sde, self.scheme, start_times[:1], self.dt)
+            return self.settled_stencil
+        return stencils(self.sde, self.scheme, start_times, self.dt)
+
+    def _steps(self, first_step, matrices, a, b, *, record: bool, watch=None) -> np.ndarray | None:
+        x, scratch, products = self.state, self.scratch, self.products
+        first_bad = None if watch is None else np.full(watch.shape, -1)
+        for k in range(a.shape[0]):
+            np.matmul(matrices[k if matrices.shape[0] > 1 else 0], x, out=products)
+            np.multiply(a[k], products[:, 4:8], out=scratch)
+            scratch += products[:, 0:4]
+            if b is not None:
+                scratch += b[k] * products[:, 8:12]
+            x, scratch = scratch, x
+            step = first_step + k + 1
+            if record and step % self.stride == 0:
+                self.state = x
+                self._record(step // self.stride)
+            if watch is not None:
+                newly = watch & (first_bad < 0) & ~np.all(np.isfinite(x), axis=1)
+                first_bad[newly] = step
+        self.state, self.scratch = x, scratch
+        return first_bad
+
+    def _locate_divergence(self, first_step, saved, matrices, a, b, bad) -> None:
+        self.state = saved
+        first_bad = self._steps(first_step, matrices, a, b, record=False, watch=bad)
+        self.diverged_at[bad] = first_bad[bad] * self.dt
+        self.state[np.broadcast_to(bad[:, None, :], self.state.shape)] = np.nan
+
+    def _record(self, index: int) -> None:
+        states = np.moveaxis(self.state, 1, 2)  # (P, N, 4)
+        self.energy[:, :, index] = energy_norm(states, self.w0)
+        self.moment[:, index] = np.einsum("pin,pjn->pij", self.state, self.state) / states.shape[1]
+        if self.states is not None:
+            self.states[:, :, index] = states
+
+    def result(self, completed: int, steps: int, seed: int) -> SimulationResult:
+        kept = completed // self.stride + 1
+        return SimulationResult(
+            scheme=self.scheme,
+            interpretation=self.sde.interpretation,
+            damping_ratio=self.sde.damping_ratio,
+            intensity=self.sde.intensity,
+            dt=self.dt,
+            steps=steps,
+            completed_steps=completed,
+            seed=seed,
+            times=self.times[:kept],
+            energy_norm=self.energy[..., :kept],
+            second_moment=self.moment[:, :kept],
+            states=None if self.states is None else self.states[:, :, :kept],
+            final_state=np.moveaxis(self.state, 1, 2).copy(),
+            diverged_at=self.diverged_at,
+            settled_after=min(self.sde.profile.settled_after, math.inf),
+            stationary_frequency=self.w0,
+        )
+
+
+def _check_memory(sets: int, paths: int, record_count: int, keep: Keep) -> None:
+    per_record = 8 * (paths + 16) + (32 * paths if keep is not Keep.SUMMARY else 0)
+    needed = sets * record_count * per_record
+    if needed > MEMORY_LIMIT:
+        raise InputError(
+            f"keeping {record_count} records of {sets} x {paths} paths needs "
+            f"{needed / 1024**3:.1f} GiB (limit {MEMORY_LIMIT / 1024**3:.0f} GiB); "
+            f"keep fewer records, fewer paths, or keep='summary'"
+        )
+
+
+def _enum(kind, value, label):
+    try:
+        return kind(value)
+    except ValueError:
+        known = ", ".join(item.value for item in kind)
+        raise InputError(f"unknown {label} {value!r}; known: {known}") from None

@@ -1,0 +1,29 @@
+"""Checks of user-supplied numbers that raise an InputError naming the value and the limit."""
+
+import math
+import numbers
+
+from labgyro.errors import InputError
+
+
+def require_finite(label: str, value: float, unit: str = "") -> float:
+    """``value`` as a float if it is a finite real number; else InputError naming ``label``."""
+    if not (isinstance(value, numbers.Real) and math.isfinite(value)):
+        raise InputError(f"{label} {value!r} {unit}".rstrip() + " must be a finite number")
+    return float(value)
+
+
+def require_positive(label: str, value: float, unit: str = "") -> float:
+    """``value`` as a float if it is finite and > 0."""
+    value = require_finite(label, value, unit)
+    if value <= 0.0:
+        raise InputError(f"{label} {value!r} {unit}".rstrip() + " must be > 0")
+    return value
+
+
+def require_non_negative(label: str, value: float, unit: str = "") -> float:
+    """``value`` as a float if it is finite and >= 0."""
+    value = require_finite(label, value, unit)
+    if value < 0.0:
+        raise InputError(f"{label} {value!r} {unit}".rstrip() + " must be >= 0")
+    return value
