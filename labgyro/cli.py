@@ -17,7 +17,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
-from labgyro.commands import model
+from labgyro.commands import bench, model, simulate
 from labgyro.errors import InputError
 
 #: The import packages of the labgyro distribution, reported by ``labgyro --version``.
@@ -61,13 +61,18 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action=_VersionAction)
     subparsers = parser.add_subparsers(title="commands", dest="command", required=True)
     model.register(subparsers)
+    simulate.register(subparsers)
+    bench.register(subparsers)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``labgyro`` with ``argv`` (default: the process arguments); return the exit status."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as finished:  # --help, --version, or a usage error already reported
+        return finished.code if isinstance(finished.code, int) else EXIT_BAD_INPUT
     prog = f"labgyro {args.command}"
     with warnings.catch_warnings():
         warnings.showwarning = _one_line_warning(prog)
@@ -76,8 +81,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         except InputError as error:
             print(f"{prog}: error: {error}", file=sys.stderr)
             return EXIT_BAD_INPUT
-        except KeyboardInterrupt:
-            print(f"{prog}: interrupted", file=sys.stderr)
+        except KeyboardInterrupt as interruption:
+            detail = f" {interruption}" if str(interruption) else ""
+            print(f"{prog}: interrupted{detail}", file=sys.stderr)
             return EXIT_FAILED
         except Exception as error:  # a failed run is one line, never a traceback
             print(f"{prog}: failed: {type(error).__name__}: {error}", file=sys.stderr)

@@ -19,7 +19,8 @@ class BenchmarkResult:
         value: the figure, in ``unit``.
         unit: e.g. "path-steps/s" or "s".
         baseline: the same figure for the reference it is compared with (None if none).
-        ratio: value / baseline for rates, baseline / value for durations: > 1 means better.
+        ratio: how many times better than the baseline: value / baseline for rates,
+            baseline / value for durations and errors.
     """
 
     name: str

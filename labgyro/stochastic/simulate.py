@@ -27,7 +27,7 @@ THESIS_INITIAL_STATE = (1e-5, 0.0, 0.0, 0.0)
 MINIMUM_RAMP_STEPS = 10
 #: The most memory that kept trajectories may take, bytes.
 MEMORY_LIMIT = 2 * 1024**3
-CHUNK_STEPS = 256
+CHUNK_STEPS = 512
 
 
 class Keep(StrEnum):
@@ -52,7 +52,8 @@ class SimulationResult:
         second_moment: mean over paths of X X^T at the record times, shape (P, R, 4, 4).
         states: X at the record times, shape (P, N, R, 4), or None (``Keep.SUMMARY``).
         final_state: X after the last completed step, shape (P, N, 4).
-        diverged_at: time of the first non-finite state, s, NaN if none, shape (P, N).
+        diverged_at: time of the first state whose energy norm is not finite (the state has
+            overflowed, or is about to), s; NaN if none; shape (P, N).
         settled_after: time from which the rate profile is constant, s.
         stationary_frequency: w0 = sqrt(kappa1), rad/s, the scale of the energy norm.
     """
@@ -171,7 +172,7 @@ def simulate(
     done = 0
     while done < steps:
         count = min(CHUNK_STEPS, steps - done)
-        integrator.advance(done, count, noise.increments(count, dt))
+        integrator.advance(done, count, noise.standard_normals(count))
         done += count
         if progress is not None:
             progress(done, steps)
@@ -188,6 +189,7 @@ class _Integrator:
         sets = sde.size
         self.state = np.broadcast_to(state[None, :, None], (sets, 4, paths)).copy()
         self.scratch = np.empty_like(self.state)
+        self.term = np.empty_like(self.state)
         self.products = np.empty((sets, stencil_rows(scheme), paths))
         self.w0 = sde.constants.stationary_frequency
         self.times = np.arange(record_count) * stride * dt
@@ -200,15 +202,16 @@ class _Integrator:
         self.settled_stencil = None
         self._record(0)
 
-    def advance(self, first_step: int, count: int, increments: np.ndarray) -> None:
-        """Take steps first_step .. first_step + count - 1 with increments (paths, count)."""
+    def advance(self, first_step: int, count: int, normals: np.ndarray) -> None:
+        """Take ``count`` steps from ``first_step``; ``normals`` (paths, count) are dW/sqrt(dt)."""
         start_times = (first_step + np.arange(count)) * self.dt
         matrices = self._stencils(start_times)
-        a, b = noise_coefficients(self.sde, self.scheme, np.ascontiguousarray(increments.T))
+        increments = np.multiply(normals.T, math.sqrt(self.dt))  # (count, paths), contiguous
+        a, b = noise_coefficients(self.sde, self.scheme, increments)
         saved = self.state.copy()
         with np.errstate(over="ignore", invalid="ignore"):
             self._steps(first_step, matrices, a, b, record=True)
-            bad = ~np.all(np.isfinite(self.state), axis=1) & np.isnan(self.diverged_at)
+            bad = self._out_of_range(self.state) & np.isnan(self.diverged_at)
             if np.any(bad):
                 self._locate_divergence(first_step, saved, matrices, a, b, bad)
 
@@ -221,24 +224,29 @@ class _Integrator:
         return stencils(self.sde, self.scheme, start_times, self.dt)
 
     def _steps(self, first_step, matrices, a, b, *, record: bool, watch=None) -> np.ndarray | None:
-        x, scratch, products = self.state, self.scratch, self.products
+        x, scratch, products, term = self.state, self.scratch, self.products, self.term
         first_bad = None if watch is None else np.full(watch.shape, -1)
         for k in range(a.shape[0]):
             np.matmul(matrices[k if matrices.shape[0] > 1 else 0], x, out=products)
             np.multiply(a[k], products[:, 4:8], out=scratch)
             scratch += products[:, 0:4]
             if b is not None:
-                scratch += b[k] * products[:, 8:12]
+                np.multiply(b[k], products[:, 8:12], out=term)
+                scratch += term
             x, scratch = scratch, x
             step = first_step + k + 1
             if record and step % self.stride == 0:
                 self.state = x
                 self._record(step // self.stride)
             if watch is not None:
-                newly = watch & (first_bad < 0) & ~np.all(np.isfinite(x), axis=1)
+                newly = watch & (first_bad < 0) & self._out_of_range(x)
                 first_bad[newly] = step
         self.state, self.scratch = x, scratch
         return first_bad
+
+    def _out_of_range(self, state: np.ndarray) -> np.ndarray:
+        """(P, N) mask of states whose energy norm is no longer a finite number."""
+        return ~np.isfinite(energy_norm(np.moveaxis(state, 1, 2), self.w0))
 
     def _locate_divergence(self, first_step, saved, matrices, a, b, bad) -> None:
         self.state = saved

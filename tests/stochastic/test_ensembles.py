@@ -8,6 +8,7 @@ import pytest
 from labgyro.errors import InputError
 from labgyro.ring import mismatch_mass_matrix
 from labgyro.stochastic import BrownianMotion, ConstantRate, RingSDE, ThesisRamp, simulate
+from labgyro.stochastic.simulate import CHUNK_STEPS
 
 from .conftest import UNIT_RING
 
@@ -81,7 +82,7 @@ def test_memory_is_bounded_by_the_records_kept():
 
 
 def test_divergence_is_reported_with_the_time_of_the_first_non_finite_state():
-    """Euler with w0 dt = 2 grows by sqrt(5) per step: it overflows after about 880 steps."""
+    """Euler with w0 dt = 2 grows by sqrt(5) per step: its energy overflows after 442 steps."""
     unstable = RingSDE(UNIT_RING, "ito", 0.0, 0.0, profile=ConstantRate(0.0))
     result = simulate(
         unstable, scheme="euler", duration=4000.0, steps=2000, initial_state=(1, 0, 0, 0)
@@ -90,9 +91,10 @@ def test_divergence_is_reported_with_the_time_of_the_first_non_finite_state():
     with np.errstate(over="ignore", invalid="ignore"):
         for step in range(1, 2001):
             x = np.array([x[0] + 2.0 * x[1], x[1] - 2.0 * x[0]])
-            if not np.all(np.isfinite(x)):
+            if not np.isfinite(x[0] ** 2 + x[1] ** 2):  # w0 = 1: the energy norm squared
                 first_bad = step
                 break
+    assert first_bad == 442
     assert result.diverged_at[0, 0] == pytest.approx(first_bad * 2.0)
     assert np.all(np.isnan(result.final_state))
     assert np.isnan(result.growth_rate()[0, 0])
@@ -113,9 +115,10 @@ def test_progress_is_reported_and_abort_keeps_what_was_computed():
         records=2000,
         **COMMON,
     )
-    assert seen == [(256, 2000), (512, 2000), (768, 2000)]
-    assert result.aborted and result.completed_steps == 768
-    assert result.times[-1] <= 768 * result.dt
+    chunk = CHUNK_STEPS
+    assert seen == [(chunk, 2000), (2 * chunk, 2000), (3 * chunk, 2000)]
+    assert result.aborted and result.completed_steps == 3 * chunk
+    assert result.times[-1] <= 3 * chunk * result.dt
     full = simulate(sde(), scheme="milstein", paths=2, records=2000, **COMMON)
     kept = result.states[0, :, -1]
     np.testing.assert_array_equal(kept, full.states[0, :, len(result.times) - 1])
