@@ -1,8 +1,9 @@
 """Instrument interfaces and hardware drivers of the gyroscope rig.
 
-Will hold ``interfaces`` (RateTable, FunctionGenerator, Shaker, DAQ and their errors),
-``transport`` and the drivers of the Aerosmith 1291BR, SRS DS345, KCF shaker and NI DAQ
-(see manuals and ARCHITECTURE). Imports nothing from the numerics beyond numpy.
+``interfaces`` holds RateTable, FunctionGenerator, Shaker, DAQ, the data they exchange
+and their errors; ``transport`` the line-oriented serial transport; ``aerosmith_1291br``,
+``srs_ds345``, ``kcf_shaker`` and ``ni_daq`` the drivers (see manuals/drivers.md).
+Imports nothing from the numerics beyond numpy.
 """
 
 from labgyro._version import package_version

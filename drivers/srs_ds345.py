@@ -1,0 +1,364 @@
+"""Driver of the Stanford Research Systems DS345 function generator (RS-232).
+
+Commands end with LF; replies end with CR or LF [drivers]. After every setting the
+driver reads ``*ESR?`` and raises :class:`CommandRejected` when a query, execution or
+command error bit is set, so a refused setting never passes silently. Values are range
+checked before anything is sent; the ranges are settings ([unknown] in INSTRUMENTS.md).
+The output cannot be switched off by command: the safe state is modulation off, zero
+offset and the minimum amplitude.
+"""
+
+import enum
+import math
+from dataclasses import dataclass, field
+
+from drivers.interfaces import (
+    CommandRejected,
+    InstrumentError,
+    LimitError,
+    ProtocolError,
+    SafeStateError,
+)
+from drivers.replies import malformed, parse_float, parse_int, reply_text
+from drivers.transport import LineSettings, SerialInstrument, format_fixed
+
+MODEL = "SRS DS345"
+
+#: Peak-to-peak over RMS voltage of a sine.
+SINE_CREST = 2.0 * math.sqrt(2.0)
+#: Load resistance the dBm unit refers to, ohm.
+LOAD_OHM = 50.0
+
+
+class Waveform(enum.IntEnum):
+    """FUNC arguments."""
+
+    SINE = 0
+    SQUARE = 1
+    TRIANGLE = 2
+    RAMP = 3
+    NOISE = 4
+    ARBITRARY = 5
+
+
+class AmplitudeUnit(enum.StrEnum):
+    """AMPL unit suffixes: volts peak-to-peak, volts RMS, dBm into 50 ohm."""
+
+    VPP = "VP"
+    VRMS = "VR"
+    DBM = "DB"
+
+
+@dataclass(frozen=True)
+class DS345Settings:
+    """Wire settings and ranges; defaults follow INSTRUMENTS.md.
+
+    Attributes:
+        line: 9600 baud, 8 data bits, no parity, 2 stop bits, LF after a command,
+            replies end with CR or LF [manual, via drivers].
+        argument_separator: between command and argument (``FREQ 10``).
+        decimals: decimals sent for frequencies (Hz), amplitudes, offsets (V), phases (deg).
+        esr_error_bits: ``*ESR?`` bits that make a setting fail: 2 query error [manual],
+            4 execution error and 5 command error [drivers, by analogy with the DS360].
+        expected_model: the second field of the ``*IDN?`` reply.
+        min_frequency, max_frequency: output frequency range, Hz [drivers: 30.2 MHz sine].
+        min_amplitude_vpp, max_amplitude_vpp: amplitude range, V peak-to-peak [unknown].
+        max_output: largest |offset| + amplitude/2, V [unknown].
+        min_sweep_rate, max_sweep_rate: RATE range, Hz [drivers: 0.001 Hz to 10 kHz].
+    """
+
+    line: LineSettings = field(
+        default_factory=lambda: LineSettings(
+            baudrate=9600, stopbits=2, write_terminator=b"\n", read_terminators=(b"\r", b"\n")
+        )
+    )
+    argument_separator: str = " "
+    decimals: int = 6
+    esr_error_bits: int = 1 << 2 | 1 << 4 | 1 << 5
+    expected_model: str = "DS345"
+    min_frequency: float = 1e-6
+    max_frequency: float = 30.2e6
+    min_amplitude_vpp: float = 0.01
+    max_amplitude_vpp: float = 10.0
+    max_output: float = 5.0
+    min_sweep_rate: float = 0.001
+    max_sweep_rate: float = 10e3
+
+
+def vpp_of(value: float, unit: AmplitudeUnit) -> float:
+    """A sine's amplitude given in ``unit`` as volts peak-to-peak (dBm into 50 ohm)."""
+    if unit is AmplitudeUnit.VPP:
+        return value
+    vrms = (
+        value if unit is AmplitudeUnit.VRMS else math.sqrt(1e-3 * 10.0 ** (value / 10.0) * LOAD_OHM)
+    )
+    return vrms * SINE_CREST
+
+
+class DS345(SerialInstrument):
+    """The DS345 behind the FunctionGenerator interface (Hz, V peak-to-peak, V).
+
+    Construct it on an open port, or with :meth:`open` on a URL.
+    """
+
+    MODEL = MODEL
+    Settings = DS345Settings
+    settings: DS345Settings
+
+    # -- common commands -----------------------------------------------------------------
+
+    def identify(self) -> str:
+        """``*IDN?``: the identification, checked to name the configured model."""
+        raw = self.transport.query("*IDN?")
+        return parse_identity(raw, self.transport.instrument, self.settings.expected_model)
+
+    def reset(self) -> None:
+        """``*RST``: the instrument's default settings."""
+        self._set("*RST")
+
+    def clear_status(self) -> None:
+        """``*CLS``: clear the status registers."""
+        self._set("*CLS")
+
+    def event_status(self) -> int:
+        """``*ESR?``: the standard event status register (reading clears it)."""
+        return parse_esr(self.transport.query("*ESR?"), self.transport.instrument)
+
+    # -- output --------------------------------------------------------------------------
+
+    def sine(self, frequency: float, amplitude_vpp: float, offset: float = 0.0) -> None:
+        """A plain sine: modulation off, ``frequency`` Hz, ``amplitude_vpp`` V pp, ``offset`` V.
+
+        Every value is checked before the first byte; the offset is zeroed before the
+        amplitude changes, so no intermediate state exceeds the output range.
+        """
+        self._check_frequency(self._spell("FREQ", frequency), frequency)
+        self._check_amplitude(self._spell("AMPL", amplitude_vpp) + "VP", amplitude_vpp)
+        self._check_offset(self._spell("OFFS", offset), offset)
+        limit = self.settings.max_output
+        if not abs(offset) + amplitude_vpp / 2.0 <= limit:
+            raise self._limit_error(
+                self._spell("OFFS", offset),
+                f"peak output |{offset!r}| + {amplitude_vpp!r}/2 V",
+                f"within {limit:g} V",
+            )
+        with self.transport.lock:
+            self.modulation_off()
+            self.set_function(Waveform.SINE)
+            self.set_frequency(frequency)
+            self.set_offset(0.0)
+            self.set_amplitude(amplitude_vpp, AmplitudeUnit.VPP)
+            if offset != 0.0:
+                self.set_offset(offset)
+
+    def set_function(self, waveform: Waveform) -> None:
+        """FUNC: the waveform."""
+        self._set(f"FUNC{self.settings.argument_separator}{Waveform(waveform).value}")
+
+    def set_frequency(self, frequency: float) -> None:
+        """FREQ: output frequency, Hz."""
+        command = self._spell("FREQ", frequency)
+        self._check_frequency(command, frequency)
+        self._set(command)
+
+    def set_amplitude(self, value: float, unit: AmplitudeUnit = AmplitudeUnit.VPP) -> None:
+        """AMPL: amplitude in ``unit`` (V pp, V RMS, dBm); the range is checked as a sine's."""
+        command = self._spell("AMPL", value) + AmplitudeUnit(unit).value
+        self._check_amplitude(command, vpp_of(value, unit) if math.isfinite(value) else math.nan)
+        self._set(command)
+
+    def set_offset(self, offset: float) -> None:
+        """OFFS: DC offset, V, |offset| <= max_output."""
+        command = self._spell("OFFS", offset)
+        self._check_offset(command, offset)
+        self._set(command)
+
+    def set_phase(self, phase: float) -> None:
+        """PHSE: phase, rad, sent in deg reduced to [0, 360)."""
+        command = self._spell("PHSE", math.degrees(phase) % 360.0)
+        if not math.isfinite(phase):
+            raise self._limit_error(command, f"phase {phase!r} rad", "finite")
+        self._set(command)
+
+    def frequency(self) -> float:
+        """``FREQ?``: output frequency, Hz."""
+        raw = self.transport.query("FREQ?")
+        text = reply_text(raw, self.transport.instrument, "FREQ?")
+        return parse_float(text, raw, self.transport.instrument, "FREQ?", "a frequency in Hz")
+
+    def amplitude(self) -> tuple[float, AmplitudeUnit]:
+        """``AMPL?``: amplitude and the unit the instrument gives it in."""
+        return parse_amplitude(self.transport.query("AMPL?"), self.transport.instrument)
+
+    def offset(self) -> float:
+        """``OFFS?``: DC offset, V."""
+        raw = self.transport.query("OFFS?")
+        text = reply_text(raw, self.transport.instrument, "OFFS?")
+        return parse_float(text, raw, self.transport.instrument, "OFFS?", "an offset in V")
+
+    # -- sweeps and modulation -----------------------------------------------------------
+
+    def linear_sweep(
+        self, start: float, stop: float, rate: float, *, continuous: bool = False
+    ) -> float:
+        """Linear sweep ``start`` to ``stop`` Hz at ``rate`` Hz; returns the rate set (2 digits).
+
+        ``continuous`` uses the internal trigger; otherwise each :meth:`trigger` sweeps once.
+        """
+        return self._sweep(0, start, stop, rate, continuous)
+
+    def log_sweep(
+        self, start: float, stop: float, rate: float, *, continuous: bool = False
+    ) -> float:
+        """Logarithmic sweep; arguments and result as for :meth:`linear_sweep`."""
+        return self._sweep(1, start, stop, rate, continuous)
+
+    def trigger(self) -> None:
+        """``*TRG``: run one sweep (trigger source single)."""
+        self._set("*TRG")
+
+    def modulation_off(self) -> None:
+        """MENA 0: sweep and modulation off."""
+        self._set(f"MENA{self.settings.argument_separator}0")
+
+    # -- safety --------------------------------------------------------------------------
+
+    def safe_state(self) -> None:
+        """Modulation off, zero offset, minimum amplitude; SafeStateError if that fails."""
+        try:
+            with self.transport.lock:
+                self.modulation_off()
+                self.set_offset(0.0)
+                self.set_amplitude(self.settings.min_amplitude_vpp, AmplitudeUnit.VPP)
+        except InstrumentError as error:
+            raise SafeStateError(
+                self.transport.instrument,
+                error.command,
+                f"the generator could not be set to minimum output ({error.problem}); "
+                "THE EXCITATION MAY STILL BE ON",
+                "turn the DS345 amplitude down or switch off the Crown amplifier by hand",
+            ) from error
+
+    def close(self) -> None:
+        """Safe state, then close the port (closed even when the safe state fails)."""
+        try:
+            self.safe_state()
+        finally:
+            self.transport.close()
+
+    # -- internals -----------------------------------------------------------------------
+
+    def _sweep(self, kind: int, start: float, stop: float, rate: float, continuous: bool) -> float:
+        sep = self.settings.argument_separator
+        for label, value in (("STFR", start), ("SPFR", stop)):
+            self._check_frequency(self._spell(label, value), value)
+        if start == stop:
+            raise self._limit_error(
+                self._spell("SPFR", stop), f"sweep stop {stop!r} Hz", "different from the start"
+            )
+        rounded = float(f"{rate:.2g}") if math.isfinite(rate) else rate
+        command = self._spell("RATE", rounded)
+        low, high = self.settings.min_sweep_rate, self.settings.max_sweep_rate
+        if not low <= rounded <= high:
+            raise self._limit_error(
+                command, f"sweep rate {rate!r} Hz", f"in [{low:g}, {high:g}] Hz"
+            )
+        with self.transport.lock:
+            self._set(f"MTYP{sep}{kind}")
+            self._set(self._spell("STFR", start))
+            self._set(self._spell("SPFR", stop))
+            self._set(command)
+            self._set(f"TSRC{sep}{1 if continuous else 0}")
+            self._set(f"MENA{sep}1")
+        return rounded
+
+    def _spell(self, mnemonic: str, value: float) -> str:
+        number = format_fixed(value, self.settings.decimals)
+        return f"{mnemonic}{self.settings.argument_separator}{number}"
+
+    def _set(self, command: str) -> None:
+        """Write a setting, then read ``*ESR?``; raise CommandRejected on an error bit."""
+        with self.transport.lock:
+            self.transport.write(command)
+            raw = self.transport.query("*ESR?")
+        status = parse_esr(raw, self.transport.instrument)
+        if status & self.settings.esr_error_bits:
+            raise CommandRejected(
+                self.transport.instrument,
+                command,
+                f"*ESR? reports {describe_esr(status)} after the setting",
+                "check the value against the DS345's ranges for the current waveform and "
+                "modulation",
+                raw,
+            )
+
+    def _check_frequency(self, command: str, frequency: float) -> None:
+        low, high = self.settings.min_frequency, self.settings.max_frequency
+        if not low <= frequency <= high:
+            raise self._limit_error(
+                command, f"frequency {frequency!r} Hz", f"in [{low:g}, {high:g}] Hz"
+            )
+
+    def _check_amplitude(self, command: str, vpp: float) -> None:
+        low, high = self.settings.min_amplitude_vpp, self.settings.max_amplitude_vpp
+        if not low <= vpp <= high:
+            raise self._limit_error(
+                command, f"amplitude {vpp!r} V pp", f"in [{low:g}, {high:g}] V pp"
+            )
+
+    def _check_offset(self, command: str, offset: float) -> None:
+        limit = self.settings.max_output
+        if not abs(offset) <= limit:
+            raise self._limit_error(command, f"offset {offset!r} V", f"within +-{limit:g} V")
+
+    def _limit_error(self, command: str, what: str, allowed: str) -> LimitError:
+        return LimitError(
+            self.transport.instrument,
+            command,
+            f"refused before sending: {what} is not {allowed}",
+            "choose a value in range, or change the range in the DS345 settings to the "
+            "instrument's specification",
+        )
+
+
+_ESR_BITS = ((2, "a query error"), (4, "an execution error"), (5, "a command error"))
+
+
+def describe_esr(status: int) -> str:
+    """The error bits of an ``*ESR?`` value, in words."""
+    named = [text for bit, text in _ESR_BITS if status >> bit & 1]
+    return f"{' and '.join(named) or 'no error'} (ESR {status})"
+
+
+def parse_esr(raw: bytes, instrument: str) -> int:
+    """The ``*ESR?`` reply as an integer 0-255."""
+    text = reply_text(raw, instrument, "*ESR?")
+    return parse_int(text, raw, instrument, "*ESR?", "an event status byte", 0, 255)
+
+
+_AMPLITUDE_UNITS = {unit.value: unit for unit in AmplitudeUnit}
+
+
+def parse_amplitude(raw: bytes, instrument: str) -> tuple[float, AmplitudeUnit]:
+    """The ``AMPL?`` reply, a number and a unit suffix (``1.234VP``)."""
+    text = reply_text(raw, instrument, "AMPL?")
+    unit = _AMPLITUDE_UNITS.get(text[-2:])
+    if unit is None:
+        raise malformed(instrument, "AMPL?", raw, "a number followed by VP, VR or DB")
+    value = parse_float(text[:-2], raw, instrument, "AMPL?", "an amplitude")
+    return value, unit
+
+
+def parse_identity(raw: bytes, instrument: str, expected_model: str) -> str:
+    """The ``*IDN?`` reply ``maker,model,serial,version``, checked to name ``expected_model``."""
+    text = reply_text(raw, instrument, "*IDN?")
+    fields = text.split(",")
+    if len(fields) != 4 or fields[1].strip() != expected_model:
+        raise ProtocolError(
+            instrument,
+            "*IDN?",
+            f"the identification is not 'maker,{expected_model},serial,version'",
+            "connect the DS345, or set expected_model to the generator that is connected",
+            raw,
+        )
+    return text
