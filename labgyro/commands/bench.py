@@ -2,13 +2,14 @@
 
 import argparse
 import importlib
+import os
 import platform
 import sys
 
 from labgyro.commands import emit_json
 
 #: Benchmark targets: name -> module in labgyro.bench with ``run(progress) -> [BenchmarkResult]``.
-TARGETS = {"sde": "labgyro.bench.sde"}
+TARGETS = {"sde": "labgyro.bench.sde", "rosenstein": "labgyro.bench.rosenstein"}
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -50,11 +51,20 @@ def run(args: argparse.Namespace) -> int:
 
 def machine() -> str:
     """The machine the figures come from: processor, cores, Python and numpy."""
-    import os
-
     import numpy
 
     return (
-        f"{platform.machine()} {platform.processor() or platform.system()}, "
-        f"{os.cpu_count()} cores, Python {platform.python_version()}, numpy {numpy.__version__}"
+        f"{_processor()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
+        f"numpy {numpy.__version__}"
     )
+
+
+def _processor() -> str:
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as info:
+            for line in info:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return f"{platform.machine()} {platform.processor() or platform.system()}"

@@ -48,10 +48,15 @@ class SimulationResult:
         dt: step, s. steps: steps asked for. completed_steps: steps done (fewer if aborted).
         seed: the seed of the Brownian paths.
         times: record times, s, shape (R,).
-        energy_norm: sqrt(w0^2 |q|^2 + |q'|^2) at the record times, m/s, shape (P, N, R).
-        second_moment: mean over paths of X X^T at the record times, shape (P, R, 4, 4).
+        log_energy_norm: log of sqrt(w0^2 |q|^2 + |q'|^2) (norm in m/s) at the record
+            times, shape (P, N, R); exact also when the states were renormalised.
+        second_moment: mean over paths of X X^T at the record times, shape (P, R, 4, 4);
+            NaN when renormalised.
         states: X at the record times, shape (P, N, R, 4), or None (``Keep.SUMMARY``).
         final_state: X after the last completed step, shape (P, N, 4).
+        renormalized: states were rescaled to unit energy norm after every chunk of steps
+            (the dynamics are linear, so only their scale changes); ``states`` and
+            ``final_state`` are then the rescaled ones.
         diverged_at: time of the first state whose energy norm is not finite (the state has
             overflowed, or is about to), s; NaN if none; shape (P, N).
         settled_after: time from which the rate profile is constant, s.
@@ -67,13 +72,19 @@ class SimulationResult:
     completed_steps: int
     seed: int
     times: np.ndarray
-    energy_norm: np.ndarray
+    log_energy_norm: np.ndarray
     second_moment: np.ndarray
     states: np.ndarray | None
     final_state: np.ndarray
     diverged_at: np.ndarray
     settled_after: float
     stationary_frequency: float
+    renormalized: bool = False
+
+    @property
+    def energy_norm(self) -> np.ndarray:
+        """sqrt(w0^2 |q|^2 + |q'|^2) at the record times, m/s, shape (P, N, R)."""
+        return np.exp(self.log_energy_norm)
 
     @property
     def aborted(self) -> bool:
@@ -92,15 +103,14 @@ class SimulationResult:
         if np.count_nonzero(use) < 2:
             use = np.ones_like(self.times, dtype=bool)
         times = self.times[use]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            logs = np.log(self.energy_norm[..., use])
+        logs = self.log_energy_norm[..., use]
         centred = times - times.mean()
         slope = (logs - logs.mean(axis=-1, keepdims=True)) @ centred / (centred @ centred)
         return np.where(np.isnan(self.diverged_at), slope, np.nan)
 
     def final_amplitude(self) -> np.ndarray:
-        """Amplitude of the final state in the energy norm, m: sqrt(|q|^2 + |q'|^2 / w0^2)."""
-        return energy_norm(self.final_state, self.stationary_frequency) / self.stationary_frequency
+        """Amplitude at the last record in the energy norm, m: sqrt(|q|^2 + |q'|^2 / w0^2)."""
+        return np.exp(self.log_energy_norm[..., -1]) / self.stationary_frequency
 
 
 def energy_norm(states: np.ndarray, stationary_frequency: float) -> np.ndarray:
@@ -125,6 +135,7 @@ def simulate(
     noise: BrownianMotion | None = None,
     progress: Callable[[int, int], None] | None = None,
     abort: Callable[[], bool] | None = None,
+    renormalize: bool = False,
 ) -> SimulationResult:
     """Integrate ``paths`` sample paths of every parameter set of ``sde`` over ``duration`` (s).
 
@@ -141,6 +152,8 @@ def simulate(
         progress: called as progress(completed_steps, steps) after each chunk of steps.
         abort: called after each chunk; if it returns True the run stops there and the
             result holds what was computed (``aborted``).
+        renormalize: rescale every path to unit energy norm after each chunk of steps, so
+            that growing or decaying paths never overflow (for Lyapunov exponents).
     """
     scheme = _enum(Scheme, scheme, "scheme")
     keep = _enum(Keep, keep, "keep")
@@ -168,7 +181,7 @@ def simulate(
     record_count = steps // stride + 1
     _check_memory(sde.size, paths, record_count, keep)
 
-    integrator = _Integrator(sde, scheme, dt, state, paths, record_count, stride, keep)
+    integrator = _Integrator(sde, scheme, dt, state, paths, record_count, stride, keep, renormalize)
     done = 0
     while done < steps:
         count = min(CHUNK_STEPS, steps - done)
@@ -184,8 +197,11 @@ def simulate(
 class _Integrator:
     """The state of a running simulation and its records."""
 
-    def __init__(self, sde, scheme, dt, state, paths, record_count, stride, keep) -> None:
+    def __init__(
+        self, sde, scheme, dt, state, paths, record_count, stride, keep, renormalize
+    ) -> None:
         self.sde, self.scheme, self.dt, self.stride = sde, scheme, dt, stride
+        self.renormalize = renormalize
         sets = sde.size
         self.state = np.broadcast_to(state[None, :, None], (sets, 4, paths)).copy()
         self.scratch = np.empty_like(self.state)
@@ -193,7 +209,8 @@ class _Integrator:
         self.products = np.empty((sets, stencil_rows(scheme), paths))
         self.w0 = sde.constants.stationary_frequency
         self.times = np.arange(record_count) * stride * dt
-        self.energy = np.full((sets, paths, record_count), np.nan)
+        self.log_energy = np.full((sets, paths, record_count), np.nan)
+        self.log_scale = np.zeros((sets, paths))
         self.moment = np.full((sets, record_count, 4, 4), np.nan)
         self.states = (
             np.full((sets, paths, record_count, 4), np.nan) if keep != Keep.SUMMARY else None
@@ -214,6 +231,10 @@ class _Integrator:
             bad = self._out_of_range(self.state) & np.isnan(self.diverged_at)
             if np.any(bad):
                 self._locate_divergence(first_step, saved, matrices, a, b, bad)
+            if self.renormalize:
+                norm = energy_norm(np.moveaxis(self.state, 1, 2), self.w0)
+                self.state /= norm[:, None, :]
+                self.log_scale += np.log(norm)
 
     def _stencils(self, start_times: np.ndarray) -> np.ndarray:
         settled = self.sde.profile.settled_after
@@ -256,8 +277,11 @@ class _Integrator:
 
     def _record(self, index: int) -> None:
         states = np.moveaxis(self.state, 1, 2)  # (P, N, 4)
-        self.energy[:, :, index] = energy_norm(states, self.w0)
-        self.moment[:, index] = np.einsum("pin,pjn->pij", self.state, self.state) / states.shape[1]
+        with np.errstate(divide="ignore"):
+            self.log_energy[:, :, index] = np.log(energy_norm(states, self.w0)) + self.log_scale
+        if not self.renormalize:
+            moment = np.einsum("pin,pjn->pij", self.state, self.state) / states.shape[1]
+            self.moment[:, index] = moment
         if self.states is not None:
             self.states[:, :, index] = states
 
@@ -273,13 +297,14 @@ class _Integrator:
             completed_steps=completed,
             seed=seed,
             times=self.times[:kept],
-            energy_norm=self.energy[..., :kept],
+            log_energy_norm=self.log_energy[..., :kept],
             second_moment=self.moment[:, :kept],
             states=None if self.states is None else self.states[:, :, :kept],
             final_state=np.moveaxis(self.state, 1, 2).copy(),
             diverged_at=self.diverged_at,
             settled_after=min(self.sde.profile.settled_after, math.inf),
             stationary_frequency=self.w0,
+            renormalized=self.renormalize,
         )
 
 
