@@ -2,8 +2,12 @@
 
 import math
 import numbers
+from enum import Enum
+from typing import TypeVar
 
 from labgyro.errors import InputError
+
+E = TypeVar("E", bound=Enum)
 
 
 def require_finite(label: str, value: float, unit: str = "") -> float:
@@ -27,3 +31,12 @@ def require_non_negative(label: str, value: float, unit: str = "") -> float:
     if value < 0.0:
         raise InputError(f"{label} {value!r} {unit}".rstrip() + " must be >= 0")
     return value
+
+
+def require_choice(kind: type[E], value: object, label: str) -> E:
+    """``value`` as a member of the enumeration ``kind``; else InputError listing the choices."""
+    try:
+        return kind(value)
+    except ValueError:
+        known = ", ".join(str(item.value) for item in kind)
+        raise InputError(f"unknown {label} {value!r}; known: {known}") from None

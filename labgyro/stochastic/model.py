@@ -36,6 +36,7 @@ from labgyro.ring import (
     validated_mass_matrix,
 )
 from labgyro.stochastic.profiles import ConstantRate, RateFunction, RateProfile, ThesisRamp
+from labgyro.validation import require_choice
 
 _J = np.array([[0.0, -1.0], [1.0, 0.0]])
 
@@ -73,13 +74,8 @@ class RingSDE:
     damping_frequencies: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
-        try:
-            object.__setattr__(self, "interpretation", Interpretation(self.interpretation))
-        except ValueError:
-            known = ", ".join(item.value for item in Interpretation)
-            raise InputError(
-                f"unknown noise interpretation {self.interpretation!r}; known: {known}"
-            ) from None
+        interpretation = require_choice(Interpretation, self.interpretation, "noise interpretation")
+        object.__setattr__(self, "interpretation", interpretation)
         zeta, mu0 = (
             np.atleast_1d(np.asarray(v, dtype=float)) for v in (self.damping_ratio, self.intensity)
         )

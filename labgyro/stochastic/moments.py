@@ -25,7 +25,11 @@ RELATIVE_TOLERANCE = 1e-11
 def moment_operator(drift: np.ndarray, diffusion: np.ndarray) -> np.ndarray:
     """A (x) I + I (x) A + B (x) B for matrices of shape (..., 4, 4); result (..., 16, 16)."""
     identity = np.eye(drift.shape[-1])
-    return _kron(drift, identity) + _kron(identity, drift) + _kron(diffusion, diffusion)
+    return (
+        batched_kron(drift, identity)
+        + batched_kron(identity, drift)
+        + batched_kron(diffusion, diffusion)
+    )
 
 
 def second_moment(
@@ -94,7 +98,7 @@ def _linear_flow(
     return output
 
 
-def _kron(left: np.ndarray, right: np.ndarray) -> np.ndarray:
+def batched_kron(left: np.ndarray, right: np.ndarray) -> np.ndarray:
     """Kronecker product over the last two axes, broadcasting the leading ones."""
     n = left.shape[-1]
     product = left[..., :, None, :, None] * right[..., None, :, None, :]

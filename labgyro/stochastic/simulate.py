@@ -19,7 +19,7 @@ from labgyro.errors import InputError
 from labgyro.stochastic.model import Interpretation, RingSDE
 from labgyro.stochastic.noise import BrownianMotion
 from labgyro.stochastic.schemes import Scheme, noise_coefficients, stencil_rows, stencils
-from labgyro.validation import require_positive
+from labgyro.validation import require_choice, require_positive
 
 #: The thesis's initial condition (Section 4.1): q1 = 1e-5 m, everything else at rest.
 THESIS_INITIAL_STATE = (1e-5, 0.0, 0.0, 0.0)
@@ -155,8 +155,8 @@ def simulate(
         renormalize: rescale every path to unit energy norm after each chunk of steps, so
             that growing or decaying paths never overflow (for Lyapunov exponents).
     """
-    scheme = _enum(Scheme, scheme, "scheme")
-    keep = _enum(Keep, keep, "keep")
+    scheme = require_choice(Scheme, scheme, "scheme")
+    keep = require_choice(Keep, keep, "keep")
     duration = require_positive("duration", duration, "s")
     if not (isinstance(steps, int) and steps >= 1):
         raise InputError(f"number of steps {steps!r} must be an integer >= 1")
@@ -317,11 +317,3 @@ def _check_memory(sets: int, paths: int, record_count: int, keep: Keep) -> None:
             f"{needed / 1024**3:.1f} GiB (limit {MEMORY_LIMIT / 1024**3:.0f} GiB); "
             f"keep fewer records, fewer paths, or keep='summary'"
         )
-
-
-def _enum(kind, value, label):
-    try:
-        return kind(value)
-    except ValueError:
-        known = ", ".join(item.value for item in kind)
-        raise InputError(f"unknown {label} {value!r}; known: {known}") from None
