@@ -9,7 +9,11 @@ import sys
 from labgyro.commands import emit_json
 
 #: Benchmark targets: name -> module in labgyro.bench with ``run(progress) -> [BenchmarkResult]``.
-TARGETS = {"sde": "labgyro.bench.sde", "rosenstein": "labgyro.bench.rosenstein"}
+TARGETS = {
+    "sde": "labgyro.bench.sde",
+    "rosenstein": "labgyro.bench.rosenstein",
+    "stability": "labgyro.bench.stability",
+}
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

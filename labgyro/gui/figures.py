@@ -17,12 +17,16 @@ SCHEME_COLOURS = {"euler": (31, 90, 200), "milstein": (210, 30, 30), "exponentia
 
 @dataclass(frozen=True)
 class Curve:
-    """y against x, with a legend label and an RGB colour."""
+    """y against x, with a legend label and an RGB colour; ``symbol`` draws points, no line.
+
+    ``symbol`` is a pyqtgraph symbol name: ``o`` circle, ``x`` cross, ``s`` square, ...
+    """
 
     x: np.ndarray
     y: np.ndarray
     label: str
     colour: tuple[int, int, int] = (0, 0, 0)
+    symbol: str | None = None
 
 
 @dataclass(frozen=True)
@@ -54,12 +58,28 @@ def save_figure(
             plot = widget.addPlot(row=row, col=0, title=panel.title)
             plot.addLegend(labelTextSize="10pt", offset=(-10, 10))
             plot.showGrid(x=True, y=True, alpha=0.2)
-            plot.setLabel("bottom", panel.x_label, units=panel.x_unit)
-            plot.setLabel("left", panel.y_label, units=panel.y_unit)
+            for side, label, unit in (
+                ("bottom", panel.x_label, panel.x_unit),
+                ("left", panel.y_label, panel.y_unit),
+            ):
+                plot.setLabel(side, label, units=unit or None)
+                plot.getAxis(side).enableAutoSIPrefix(bool(unit))
             plot.setLogMode(y=panel.log_y)
             for curve in panel.curves:
                 x, y = _drawable(curve, panel.log_y)
-                plot.plot(x, y, pen=pg.mkPen(curve.colour, width=1.5), name=curve.label)
+                if curve.symbol is None:
+                    plot.plot(x, y, pen=pg.mkPen(curve.colour, width=1.5), name=curve.label)
+                else:
+                    plot.plot(
+                        x,
+                        y,
+                        pen=None,
+                        symbol=curve.symbol,
+                        symbolSize=9,
+                        symbolPen=pg.mkPen(curve.colour, width=1.5),
+                        symbolBrush=None,
+                        name=curve.label,
+                    )
             if panel.notes:
                 notes = " &middot; ".join(panel.notes)
                 plot.setTitle(f"{panel.title}<br><span style='font-size:9pt'>{notes}</span>")
