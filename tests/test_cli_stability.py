@@ -86,20 +86,8 @@ def test_stratonovich_map_reports_no_threshold_as_null(tmp_path, capsys):
     ],
 )
 def test_bad_stability_input_is_one_line_and_exit_2(arguments, named, tmp_path, capsys):
-    status = cli.main(
-        [
-            "stability",
-            "--zeta",
-            "0.05",
-            *arguments,
-            "--criterion",
-            "exact-ms,scheme-ms" if "--dt" in arguments else "exact-ms",
-            "--out",
-            str(tmp_path),
-        ]
-        if "--criterion" not in arguments
-        else ["stability", "--zeta", "0.05", *arguments, "--out", str(tmp_path)]
-    )
+    base = ["stability", "--zeta", "0.05", "--criterion", "exact-ms,scheme-ms"]
+    status = cli.main([*base, *arguments, "--out", str(tmp_path)])  # a later option wins
     captured = capsys.readouterr()
     assert status == 2, captured.err
     assert captured.out == ""

@@ -1,4 +1,4 @@
-"""On demand: ``python -m pytest tests/benchmarks -m benchmark -s`` (or ``labgyro bench stability``)."""
+"""On demand: ``pytest tests/benchmarks -m benchmark -s``, or ``labgyro bench stability``."""
 
 import pytest
 
