@@ -17,7 +17,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
-from labgyro.commands import bench, model, simulate
+from labgyro.commands import analyze, bench, model, replay, simulate, stability
 from labgyro.errors import InputError
 
 #: The import packages of the labgyro distribution, reported by ``labgyro --version``.
@@ -62,7 +62,10 @@ def build_parser() -> argparse.ArgumentParser:
     subparsers = parser.add_subparsers(title="commands", dest="command", required=True)
     model.register(subparsers)
     simulate.register(subparsers)
+    stability.register(subparsers)
     bench.register(subparsers)
+    replay.register(subparsers)
+    analyze.register(subparsers)
     return parser
 
 

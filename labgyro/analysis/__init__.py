@@ -14,6 +14,7 @@ from labgyro.analysis.rosenstein import (
     mean_log_divergence,
     nearest_neighbours,
 )
+from labgyro.analysis.spectra import band_pass, cross_spectrum
 
 __all__ = [
     "DEFAULT_DIMENSION",
@@ -21,6 +22,8 @@ __all__ = [
     "MeanPeriod",
     "MutualInformation",
     "average_mutual_information",
+    "band_pass",
+    "cross_spectrum",
     "delay_embedding",
     "largest_lyapunov_exponent",
     "linear_region",

@@ -13,6 +13,7 @@ TARGETS = {
     "sde": "labgyro.bench.sde",
     "rosenstein": "labgyro.bench.rosenstein",
     "stability": "labgyro.bench.stability",
+    "storage": "labgyro.bench.storage",
 }
 
 

@@ -190,6 +190,7 @@ def _document(maps, table, data_file, plot_file) -> dict[str, Any]:
                 "thesis_printed": r.thesis_printed,
                 "thesis_per_second_1_s": r.thesis_per_second,
                 "exact_rate_1_s": r.exact_rate,
+                "note": r.note,
             }
             for r in table
         ]

@@ -9,14 +9,20 @@ the same path in the energy norm, and the exact almost-sure rate of the SDE from
 exponential scheme.
 """
 
+import math
 from dataclasses import dataclass
 
 from labgyro.analysis import largest_lyapunov_exponent
+from labgyro.errors import InputError
 from labgyro.ring import RingConstants
 from labgyro.stochastic.model import RingSDE
 from labgyro.stochastic.simulate import simulate
 from labgyro.stochastic.stability import lyapunov_exponent
 from labgyro.stochastic.thresholds import THESIS_DURATION, THESIS_STEPS
+
+#: B.3.4 analyses the first 44000 samples of q2 and fits the divergence from step 10 to 50
+#: before its end; the divergence is followed here for this many steps (five mean periods).
+THESIS_LLE_SAMPLES, THESIS_LLE_STEPS = 44_000, 2_800
 
 #: (zeta, mu0, Milstein LLE, Euler LLE) as printed in Table 4.1 (rows realigned for 0.13).
 THESIS_TABLE_4_1 = (
@@ -43,6 +49,7 @@ class Table41Row:
         thesis_printed: the value printed in the thesis.
         thesis_per_second: the printed value divided by N = 150000, 1/s.
         exact_rate: the almost-sure exponent of the SDE (exponential scheme, 16 paths), 1/s.
+        note: why ``lle`` is NaN, if it is (the series gave Rosenstein's method no answer).
     """
 
     zeta: float
@@ -53,6 +60,7 @@ class Table41Row:
     thesis_printed: float
     thesis_per_second: float
     exact_rate: float
+    note: str = ""
 
 
 def table_4_1_point(cell: tuple[RingConstants, int, int]) -> list[Table41Row]:
@@ -73,14 +81,21 @@ def table_4_1_point(cell: tuple[RingConstants, int, int]) -> list[Table41Row]:
             seed=seed,
             keep="all",
         )
-        q2 = path.states[0, 0, :, 2]
-        estimate = largest_lyapunov_exponent(q2, 1.0 / path.dt)
+        q2 = path.states[0, 0, :THESIS_LLE_SAMPLES, 2]
+        try:
+            estimate = largest_lyapunov_exponent(
+                q2, 1.0 / path.dt, steps=THESIS_LLE_STEPS, fit_range=(10, THESIS_LLE_STEPS - 50)
+            )
+            lle, note = estimate.exponent, ""
+        except InputError as error:
+            lle, note = math.nan, str(error)
         rows.append(
             Table41Row(
                 zeta=zeta,
                 mu0=mu0,
                 scheme=scheme,
-                lle=estimate.exponent,
+                lle=lle,
+                note=note,
                 growth_rate=float(path.growth_rate()[0, 0]),
                 thesis_printed=printed,
                 thesis_per_second=printed / THESIS_STEPS,

@@ -34,6 +34,7 @@ TABLE_UNITS = {
     "thesis_printed": "as printed (1/s times N)",
     "thesis_per_second": "1/s",
     "exact_rate": "1/s",
+    "note": "",
 }
 
 
@@ -62,6 +63,8 @@ def write_stability(
             columns = [asdict(row) for row in table]
             for name, units in TABLE_UNITS.items():
                 values = [column[name] for column in columns]
-                data = np.array(values, dtype=h5py.string_dtype() if name == "scheme" else float)
+                data = np.array(
+                    values, dtype=h5py.string_dtype() if name in ("scheme", "note") else float
+                )
                 group.create_dataset(name, data=data).attrs["units"] = units
     return Path(path)
