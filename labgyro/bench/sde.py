@@ -37,10 +37,10 @@ def run(progress: Callable[[str], None] | None = None) -> list[BenchmarkResult]:
             BenchmarkResult("straight port of the B.2 loop, 1 path", port_rate, "path-steps/s")
         ]
         for scheme, sets, paths in [
-            ("euler", 1, 2048),
-            ("milstein", 1, 2048),
-            ("milstein", 14, 256),
-            ("exponential", 1, 2048),
+            ("euler", 1, 8192),
+            ("milstein", 1, 8192),
+            ("milstein", 14, 1024),
+            ("exponential", 1, 8192),
         ]:
             say(f"{scheme}, {sets} x {paths} paths")
             rate = _scheme_rate(scheme, sets, paths)
@@ -59,7 +59,7 @@ def thesis_sde(sets: int = 1) -> RingSDE:
     return RingSDE(constants, "ito", np.full(sets, ZETA), np.full(sets, MU0))
 
 
-def _scheme_rate(scheme: str, sets: int, paths: int, steps: int = 30_000) -> float:
+def _scheme_rate(scheme: str, sets: int, paths: int, steps: int = 15_360) -> float:
     sde = thesis_sde(sets)
     duration = THESIS_DURATION * steps / THESIS_STEPS
 

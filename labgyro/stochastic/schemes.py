@@ -80,13 +80,13 @@ def noise_coefficients(
     """The per-path scalars (a, b) of ``scheme`` for Brownian ``increments`` of shape (T, N).
 
     Returned with shape (T, P or 1, 1, N), ready to scale the (P, 4, N) state; b is None
-    for Euler-Maruyama.
+    for Euler-Maruyama (no C2) and for Milstein (b = a^2, which the step forms itself).
     """
     dW = increments[:, None, None, :]
     if scheme is Scheme.EULER:
         return dW, None
     if scheme is Scheme.MILSTEIN:
-        return dW, dW * dW
+        return dW, None  # b = a^2, formed in the step itself
     theta = sde.noise_rotation_rate[None, :, None, None]
     angle = theta * dW
     safe_theta = np.where(theta > 0.0, theta, 1.0)

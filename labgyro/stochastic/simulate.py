@@ -247,13 +247,19 @@ class _Integrator:
     def _steps(self, first_step, matrices, a, b, *, record: bool, watch=None) -> np.ndarray | None:
         x, scratch, products, term = self.state, self.scratch, self.products, self.term
         first_bad = None if watch is None else np.full(watch.shape, -1)
+        horner = self.scheme is Scheme.MILSTEIN  # b = a^2: C0 X + a (C1 X + a C2 X)
         for k in range(a.shape[0]):
             np.matmul(matrices[k if matrices.shape[0] > 1 else 0], x, out=products)
-            np.multiply(a[k], products[:, 4:8], out=scratch)
+            if horner:
+                np.multiply(a[k], products[:, 8:12], out=scratch)
+                scratch += products[:, 4:8]
+                scratch *= a[k]
+            else:
+                np.multiply(a[k], products[:, 4:8], out=scratch)
+                if b is not None:
+                    np.multiply(b[k], products[:, 8:12], out=term)
+                    scratch += term
             scratch += products[:, 0:4]
-            if b is not None:
-                np.multiply(b[k], products[:, 8:12], out=term)
-                scratch += term
             x, scratch = scratch, x
             step = first_step + k + 1
             if record and step % self.stride == 0:
