@@ -223,7 +223,8 @@ class _Integrator:
         """Take ``count`` steps from ``first_step``; ``normals`` (paths, count) are dW/sqrt(dt)."""
         start_times = (first_step + np.arange(count)) * self.dt
         matrices = self._stencils(start_times)
-        increments = np.multiply(normals.T, math.sqrt(self.dt))  # (count, paths), contiguous
+        increments = np.empty(normals.shape[::-1])  # (count, paths), C order: one row a step
+        np.multiply(normals.T, math.sqrt(self.dt), out=increments)
         a, b = noise_coefficients(self.sde, self.scheme, increments)
         saved = self.state.copy()
         with np.errstate(over="ignore", invalid="ignore"):
