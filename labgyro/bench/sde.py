@@ -12,7 +12,6 @@ the final state, for Milstein at the thesis's 150 000 steps and for the exponent
 scheme at 10 and 100 times fewer steps.
 """
 
-import math
 import os
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -20,6 +19,7 @@ from contextlib import contextmanager
 import numpy as np
 
 from labgyro.bench import BenchmarkResult, best_time
+from labgyro.bench.thesis_port import thesis_loop
 from labgyro.ring import preset, ring_constants
 from labgyro.stochastic import BrownianMotion, RingSDE, simulate
 
@@ -79,43 +79,14 @@ def _scheme_rate(scheme: str, sets: int, paths: int, steps: int = 15_360) -> flo
 
 def _straight_port_rate(steps: int) -> float:
     """Path-steps/s of the MATLAB loop of B.2 written step by step in Python."""
-    constants = ring_constants(preset("mems"))
-    k1, k2, gamma = constants.kappa1, constants.kappa2, constants.gamma
-    w01, w02 = thesis_sde().damping_frequencies
-    h = THESIS_DURATION / THESIS_STEPS
-    increments = BrownianMotion(0, 1).increments(steps, h)[0]
+    sde = thesis_sde()
+    increments = BrownianMotion(0, 1).increments(steps, THESIS_DURATION / THESIS_STEPS)[0]
+    duration = THESIS_DURATION * steps / THESIS_STEPS
 
     def go() -> None:
-        z = np.array([1e-5, 0.0, 0.0, 0.0])
-        results = [z]
-        for i in range(steps):
-            t = i * h
-            tf, max_omega = 0.005, 2 * math.pi
-            omega = (
-                max_omega
-                if t > tf
-                else (-2 * max_omega / tf**3 * t**3 + 3 * max_omega / tf**2 * t**2)
-            )
-            a = np.array(
-                [
-                    [0, 1, 0, 0],
-                    [-k1 - k2 * omega**2, -2 * ZETA * w01, 0, 2 * gamma * omega],
-                    [0, 0, 0, 1],
-                    [0, -2 * gamma * omega, -k1 - k2 * omega**2, -2 * ZETA * w02],
-                ]
-            )
-            b = np.array(
-                [
-                    [0, 0, 0, 0],
-                    [-2 * k2 * MU0 * omega, 0, 0, 2 * MU0 * gamma],
-                    [0, 0, 0, 0],
-                    [0, -2 * MU0 * gamma, -2 * k2 * MU0 * omega, 0],
-                ]
-            )
-            btotal, atotal = b @ z, a @ z
-            dw = increments[i]
-            z = z + atotal * h + btotal * dw + 0.5 * (b @ btotal) * (dw**2 - h)
-            results.append(z)
+        thesis_loop(
+            sde.constants, "milstein", ZETA, MU0, duration, increments, sde.damping_frequencies
+        )
 
     return steps / best_time(go, repeat=2)
 

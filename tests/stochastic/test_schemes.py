@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
+from labgyro.bench.thesis_port import thesis_loop
 from labgyro.ring import preset, ring_constants
 from labgyro.stochastic import BrownianMotion, ConstantRate, RingSDE, ThesisRamp, simulate
 
@@ -14,52 +15,15 @@ from .conftest import UNIT_RING
 MEMS = ring_constants(preset("mems"))
 
 
-def thesis_loop(scheme, zeta, intensity, steps, duration, increments, w01, w02):
-    """A line-by-line port of the MATLAB loop of Appendix B.2 (one path)."""
-    k1, k2, gamma = MEMS.kappa1, MEMS.kappa2, MEMS.gamma
-    h = duration / steps
-    z = np.array([1e-5, 0.0, 0.0, 0.0])
-    for i in range(steps):
-        t = i * h
-        tf, max_omega = 0.005, 2 * math.pi
-        omega = (
-            (-2 * max_omega / tf**3) * t**3 + (3 * max_omega / tf**2) * t**2
-            if t <= tf
-            else max_omega
-        )
-        a = np.array(
-            [
-                [0, 1, 0, 0],
-                [-k1 - k2 * omega**2, -2 * zeta * w01, 0, 2 * gamma * omega],
-                [0, 0, 0, 1],
-                [0, -2 * gamma * omega, -k1 - k2 * omega**2, -2 * zeta * w02],
-            ]
-        )
-        b = np.array(
-            [
-                [0, 0, 0, 0],
-                [-2 * k2 * intensity * omega, 0, 0, 2 * intensity * gamma],
-                [0, 0, 0, 0],
-                [0, -2 * intensity * gamma, -2 * k2 * intensity * omega, 0],
-            ]
-        )
-        btotal, atotal = b @ z, a @ z
-        dw = increments[i]
-        if scheme == "milstein":
-            z = z + atotal * h + btotal * dw + 0.5 * (b @ btotal) * (dw**2 - h)
-        else:
-            z = z + atotal * h + btotal * dw
-    return z
-
-
 @pytest.mark.parametrize("scheme", ["euler", "milstein"])
 def test_explicit_schemes_are_the_thesis_loop(scheme):
     steps, duration = 3000, 0.009 * 3000 / 150000  # the thesis's step, through part of the ramp
     sde = RingSDE(MEMS, "ito", 0.14, 199.0)
     result = simulate(sde, scheme=scheme, duration=duration, steps=steps, seed=11, keep="summary")
     increments = BrownianMotion(11, 1).increments(steps, duration / steps)[0]
-    w01, w02 = sde.damping_frequencies
-    expected = thesis_loop(scheme, 0.14, 199.0, steps, duration, increments, w01, w02)
+    expected = thesis_loop(
+        MEMS, scheme, 0.14, 199.0, duration, increments, sde.damping_frequencies
+    )[-1]
     np.testing.assert_allclose(result.final_state[0, 0], expected, rtol=1e-9, atol=1e-20)
 
 
