@@ -1,0 +1,216 @@
+"""Settings of the simulated rig, SI units throughout; every value the thesis does not fix is here.
+
+Defaults follow the thesis where it gives a number (10.4 Hz, 1 kHz sampling, probes at
+0 and 45 deg, magnets at 0 and 180 deg) and are otherwise plausible values marked
+[unknown] in shared/reference/INSTRUMENTS.md: change them here, not in the model.
+"""
+
+import math
+from dataclasses import dataclass, field
+
+from labgyro.errors import InputError
+from labgyro.ring import MACRO_MEASURED_FREQUENCY_HZ
+from labgyro.validation import require_finite, require_non_negative, require_positive
+
+
+@dataclass(frozen=True)
+class RingSettings:
+    """The macro ring, calibrated to ``frequency_hz`` at rest.
+
+    Attributes:
+        frequency_hz: stationary natural frequency the support is calibrated to, Hz.
+        damping_ratio: zeta, >= 0.
+        point_mass_fraction: point mass over the ring's mass, >= 0 (0.025 for 2.5 %).
+        point_mass_angle: the point mass's angle from the drive anti-node, rad.
+        rate_derivative_terms: keep the Euler force Omega' gamma J q.
+    """
+
+    frequency_hz: float = MACRO_MEASURED_FREQUENCY_HZ
+    damping_ratio: float = 0.005
+    point_mass_fraction: float = 0.0
+    point_mass_angle: float = 0.0
+    rate_derivative_terms: bool = True
+
+    def __post_init__(self) -> None:
+        require_positive("ring frequency", self.frequency_hz, "Hz")
+        require_non_negative("damping ratio", self.damping_ratio)
+        require_non_negative("point-mass fraction", self.point_mass_fraction)
+        require_finite("point-mass angle", self.point_mass_angle, "rad")
+
+
+@dataclass(frozen=True)
+class ExcitationSettings:
+    """Generator -> amplifier -> electromagnets, each magnet a radial force on the ring.
+
+    Attributes:
+        amplifier_gain: amplifier output over generator output, V/V (> 0).
+        force_constant: force of one magnet per amplifier volt, N/V (linear model).
+        magnet_angles: magnet positions, rad (the rig: one diameter, 0 and pi, in phase).
+    """
+
+    amplifier_gain: float = 10.0
+    force_constant: float = 2e-5
+    magnet_angles: tuple[float, ...] = (0.0, math.pi)
+
+    def __post_init__(self) -> None:
+        require_positive("amplifier gain", self.amplifier_gain, "V/V")
+        require_finite("magnet force constant", self.force_constant, "N/V")
+        if not self.magnet_angles:
+            raise InputError("at least one magnet angle is needed")
+        for angle in self.magnet_angles:
+            require_finite("magnet angle", angle, "rad")
+
+
+@dataclass(frozen=True)
+class ProbeSettings:
+    """One eddy-current probe: volts = sensitivity * (u_r over the spot) + offset + noise.
+
+    Attributes:
+        name: channel name, e.g. ``"antinode"``.
+        angle: probe position from the drive anti-node, rad.
+        sensitivity: V/m (Lion Precision ranges are of the order of 10 V/mm), not zero.
+        offset: voltage at zero deflection, V.
+        noise: RMS of white voltage noise per sample, V (>= 0).
+        spot_half_angle: half-width of the sensed spot seen from the ring's centre, rad.
+    """
+
+    name: str
+    angle: float
+    sensitivity: float = 1e4
+    offset: float = 0.0
+    noise: float = 1e-3
+    spot_half_angle: float = 0.05
+
+    def __post_init__(self) -> None:
+        require_finite(f"probe {self.name!r} angle", self.angle, "rad")
+        sensitivity = require_finite(f"probe {self.name!r} sensitivity", self.sensitivity, "V/m")
+        if sensitivity == 0.0:
+            raise InputError(f"probe {self.name!r} sensitivity 0.0 V/m must not be zero")
+        require_finite(f"probe {self.name!r} offset", self.offset, "V")
+        require_non_negative(f"probe {self.name!r} noise", self.noise, "V")
+        spot = require_non_negative(f"probe {self.name!r} spot half-angle", self.spot_half_angle)
+        if spot >= math.pi / 2:
+            raise InputError(f"probe {self.name!r} spot half-angle {spot!r} rad must be < pi/2")
+
+
+@dataclass(frozen=True)
+class TableSettings:
+    """The rate table's controller.
+
+    Attributes:
+        max_rate: largest allowed |rate|, rad/s (MXV; 500 deg/s by default).
+        acceleration: acceleration of jogs, moves and stops, rad/s^2 (ACL).
+        profile_velocity: cruise rate of position moves, rad/s (VEL).
+        standstill_rate: |rate| below which the table counts as stopped, rad/s.
+    """
+
+    max_rate: float = math.radians(500.0)
+    acceleration: float = 2.0 * math.pi
+    profile_velocity: float = 1.0
+    standstill_rate: float = 1e-9
+
+    def __post_init__(self) -> None:
+        require_positive("table maximum rate", self.max_rate, "rad/s")
+        require_positive("table acceleration", self.acceleration, "rad/s^2")
+        require_positive("table profile velocity", self.profile_velocity, "rad/s")
+        require_non_negative("table standstill rate", self.standstill_rate, "rad/s")
+        if self.profile_velocity > self.max_rate:
+            raise InputError(
+                f"table profile velocity {self.profile_velocity!r} rad/s exceeds the maximum "
+                f"rate {self.max_rate!r} rad/s"
+            )
+
+
+@dataclass(frozen=True)
+class GeneratorSettings:
+    """The function generator's limits (the DS345's exact ranges are [unknown]).
+
+    Attributes:
+        min_amplitude: smallest amplitude, V peak-to-peak (the safe "off").
+        max_amplitude: largest amplitude, V peak-to-peak.
+        max_frequency: largest frequency, Hz.
+        max_offset: largest |DC offset|, V.
+    """
+
+    min_amplitude: float = 0.01
+    max_amplitude: float = 10.0
+    max_frequency: float = 30e6
+    max_offset: float = 5.0
+
+    def __post_init__(self) -> None:
+        require_positive("generator minimum amplitude", self.min_amplitude, "Vpp")
+        require_positive("generator maximum frequency", self.max_frequency, "Hz")
+        require_non_negative("generator maximum offset", self.max_offset, "V")
+        if self.max_amplitude < self.min_amplitude:
+            raise InputError(
+                f"generator maximum amplitude {self.max_amplitude!r} Vpp is below the minimum "
+                f"{self.min_amplitude!r} Vpp"
+            )
+
+
+@dataclass(frozen=True)
+class ShakerSettings:
+    """The shaker and the beam that couples it to the table axis.
+
+    The beam is a second-order low-pass from shaker drive (V) to rate fluctuation (rad/s):
+    H(s) = gain wb^2 / (s^2 + 2 zb wb s + wb^2), wb = 2 pi ``beam_frequency_hz``.
+
+    Attributes:
+        coupling_gain: static rate fluctuation per drive volt, rad/s per V.
+        beam_frequency_hz: corner frequency of the beam, Hz.
+        beam_damping_ratio: zb, > 0.
+        max_level: largest drive level (RMS for noise, peak for sine), V.
+    """
+
+    coupling_gain: float = 0.05
+    beam_frequency_hz: float = 5.0
+    beam_damping_ratio: float = 0.7
+    max_level: float = 10.0
+
+    def __post_init__(self) -> None:
+        require_finite("shaker coupling gain", self.coupling_gain, "rad/s/V")
+        require_positive("beam frequency", self.beam_frequency_hz, "Hz")
+        require_positive("beam damping ratio", self.beam_damping_ratio)
+        require_positive("shaker maximum level", self.max_level, "V")
+
+
+def _default_probes() -> tuple[ProbeSettings, ...]:
+    return (ProbeSettings("antinode", 0.0), ProbeSettings("node", math.pi / 4))
+
+
+@dataclass(frozen=True)
+class RigSettings:
+    """Everything the simulated rig needs.
+
+    Attributes:
+        ring, excitation, table, generator, shaker: the parts' settings.
+        probes: the probes, in channel order (names unique).
+        sample_rate: DAQ sample rate, Hz.
+        substeps: ring integration steps per sample (step = 1 / (sample_rate substeps)).
+        seed: seed of every random stream (shaker noise, probe noise).
+    """
+
+    ring: RingSettings = field(default_factory=RingSettings)
+    excitation: ExcitationSettings = field(default_factory=ExcitationSettings)
+    probes: tuple[ProbeSettings, ...] = field(default_factory=_default_probes)
+    table: TableSettings = field(default_factory=TableSettings)
+    generator: GeneratorSettings = field(default_factory=GeneratorSettings)
+    shaker: ShakerSettings = field(default_factory=ShakerSettings)
+    sample_rate: float = 1000.0
+    substeps: int = 2
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        require_positive("sample rate", self.sample_rate, "Hz")
+        if not (isinstance(self.substeps, int) and self.substeps >= 1):
+            raise InputError(f"substeps {self.substeps!r} must be an integer >= 1")
+        if not (isinstance(self.seed, int) and self.seed >= 0):
+            raise InputError(f"seed {self.seed!r} must be an integer >= 0")
+        names = [probe.name for probe in self.probes]
+        if not names or len(set(names)) != len(names):
+            raise InputError(f"probe names {names} must be at least one and unique")
+
+    @property
+    def step(self) -> float:
+        """Ring integration step, s."""
+        return 1.0 / (self.sample_rate * self.substeps)

@@ -1,0 +1,116 @@
+"""A DAQ on the simulated rig: reading a block advances the world's clock by that block.
+
+Channels are the world's probes (calibrated to m with the probes' true sensitivity and
+offset unless other channels are given) and the excitation reference (the generator's
+output, V). Blocks are gap-free: a block's samples are the world's next samples, and
+``start_index`` counts from :meth:`SimulatedDAQ.start`. Time is the world's: a read
+never waits on wall time unless the world's clock paces it.
+"""
+
+from drivers.interfaces import Block, Channel, DataLossError, InterlockError
+from labgyro.errors import InputError
+from sim_backends.world import EXCITATION_CHANNEL, World
+
+MODEL = "simulated DAQ"
+
+
+def world_channels(world: World) -> tuple[Channel, ...]:
+    """The world's probes as channels in m (true sensitivity and offset), then the excitation."""
+    probes = tuple(
+        Channel(probe.name, "m", probe.sensitivity, probe.offset) for probe in world.settings.probes
+    )
+    return (*probes, Channel(EXCITATION_CHANNEL, "V"))
+
+
+class SimulatedDAQ:
+    """drivers.interfaces.DAQ on a :class:`World`: ``samples_per_block`` samples per block."""
+
+    def __init__(
+        self,
+        world: World,
+        *,
+        channels: tuple[Channel, ...] | None = None,
+        samples_per_block: int = 100,
+        name: str = MODEL,
+    ) -> None:
+        self.world = world
+        self.name = name
+        self._channels = world_channels(world) if channels is None else tuple(channels)
+        names = tuple(channel.name for channel in self._channels)
+        if names != world.channels:
+            raise InputError(f"DAQ channels {names} must be the world's channels {world.channels}")
+        if not (isinstance(samples_per_block, int) and samples_per_block >= 1):
+            raise InputError(f"samples per block {samples_per_block!r} must be an integer >= 1")
+        self.samples_per_block = samples_per_block
+        self._first: int | None = None
+        self._overflow_pending = False
+
+    @property
+    def channels(self) -> tuple[Channel, ...]:
+        """The channels, in column order."""
+        return self._channels
+
+    @property
+    def rate(self) -> float:
+        """Sample rate, Hz (the world's)."""
+        return self.world.settings.sample_rate
+
+    @property
+    def acquiring(self) -> bool:
+        """Started and not stopped."""
+        return self._first is not None
+
+    def inject_overflow(self) -> None:
+        """Fault hook: the next read loses its block, stops and raises DataLossError."""
+        self._overflow_pending = True
+
+    def start(self) -> None:
+        """Start acquiring at the world's next sample (index 0 of the acquisition)."""
+        if self.acquiring:
+            raise InterlockError(self.name, "start", "already acquiring", "call stop() first")
+        self._first = self._expected = self.world.sample_index
+        self._overflow_pending = False
+
+    def read_block(self, timeout: float | None = None) -> Block:
+        """The next block; ``timeout`` is accepted and unused (virtual time never stalls).
+
+        Raises InterlockError when not acquiring, DataLossError on an injected overflow or
+        when the world was advanced by someone else since the last block (a gap).
+        """
+        if not self.acquiring:
+            raise InterlockError(self.name, "read_block", "not acquiring", "call start() first")
+        if self.world.sample_index != self._expected:
+            lost = self.world.sample_index - self._expected
+            self._lose(f"{lost} samples were taken from the world outside the acquisition")
+        samples = self.world.advance_samples(self.samples_per_block)
+        if self._overflow_pending:
+            self._lose(f"buffer overflow (injected): block at sample {samples.start_index} lost")
+        self._expected = self.world.sample_index
+        offsets = [channel.offset for channel in self._channels]
+        sensitivities = [channel.sensitivity for channel in self._channels]
+        return Block(
+            start_index=samples.start_index - self._first,
+            rate=self.rate,
+            channels=samples.channels,
+            units=tuple(channel.unit for channel in self._channels),
+            data=(samples.volts - offsets) / sensitivities,
+        )
+
+    def stop(self) -> None:
+        """Stop acquiring."""
+        self._first = None
+
+    def safe_state(self) -> None:
+        """The DAQ's safe state: stopped."""
+        self.stop()
+
+    def close(self) -> None:
+        """Stop."""
+        self.stop()
+
+    def _lose(self, problem: str) -> None:
+        self.stop()
+        self._overflow_pending = False
+        raise DataLossError(
+            self.name, "read_block", problem, "start a new acquisition; the record has a gap"
+        )

@@ -1,0 +1,748 @@
+"""The simulated rig: table, generator, shaker, ring and probes, coupled on one clock.
+
+Time is the world's virtual time, s from its creation, quantised to the ring's step
+h = 1 / (sample_rate substeps). Commands act at the current time; :meth:`World.advance`
+moves time on and returns the probe samples at the DAQ rate. Sample k is taken at
+t = k / sample_rate, so consecutive calls return a gap-free record. The physics of the
+ring is :class:`labgyro.stochastic.forced.ForcedRing`, built from :mod:`labgyro.ring`.
+All values SI: rad, rad/s, rad/s^2, Hz, s, V, m, N.
+"""
+
+import bisect
+import enum
+import math
+import time as wall
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import expm
+
+from drivers.interfaces import ShakerMode, ShakerState, TableStatus
+from labgyro.errors import InputError
+from labgyro.ring import (
+    ModalSystem,
+    NaturalFrequencies,
+    calibrate_radial_support,
+    drive_resonance,
+    modal_force,
+    modal_system,
+    natural_frequencies,
+    point_mass_matrix,
+    preset,
+    ring_constants,
+)
+from labgyro.stochastic.forced import ForcedRing, linear_recurrence
+from labgyro.validation import require_finite, require_non_negative, require_positive
+from sim_backends.config import (
+    GeneratorSettings,
+    ProbeSettings,
+    RigSettings,
+    ShakerSettings,
+    TableSettings,
+)
+
+#: Beam rate (rad/s) and rate derivative (rad/s^2) below which a ringing-down beam is at rest.
+BEAM_AT_REST = 1e-15
+#: Output samples integrated per chunk (bounds memory; the result does not depend on it).
+CHUNK_SAMPLES = 4096
+
+# ---------------------------------------------------------------------------------------
+# Clocks
+
+
+class FastClock:
+    """Virtual time runs as fast as the computer allows."""
+
+    def pace(self, world_time: float) -> None:
+        """Return at once."""
+
+
+class RealTimeClock:
+    """Virtual time follows wall time times ``speed``: ``pace`` sleeps until it has caught up.
+
+    The first call anchors virtual time to wall time; the world paces before and after
+    each advance. ``monotonic`` and ``sleep`` default to the time module's and may be
+    injected.
+    """
+
+    def __init__(
+        self,
+        speed: float = 1.0,
+        *,
+        monotonic: Callable[[], float] = wall.monotonic,
+        sleep: Callable[[float], None] = wall.sleep,
+    ) -> None:
+        self.speed = require_positive("clock speed factor", speed)
+        self._monotonic, self._sleep = monotonic, sleep
+        self._start: float | None = None
+
+    def pace(self, world_time: float) -> None:
+        """Sleep until ``world_time`` (s of virtual time) / speed of wall time has passed."""
+        if self._start is None:
+            self._start = self._monotonic() - world_time / self.speed
+        lag = self._start + world_time / self.speed - self._monotonic()
+        if lag > 0.0:
+            self._sleep(lag)
+
+
+Clock = FastClock | RealTimeClock
+
+# ---------------------------------------------------------------------------------------
+# Table
+
+
+@dataclass(frozen=True)
+class _Segment:
+    """Constant acceleration from ``start`` (s): rate and position at ``start``."""
+
+    start: float
+    position: float
+    rate: float
+    acceleration: float
+
+
+class Table:
+    """The rate table's servo and motion: acceleration-limited jogs, trapezoidal moves, stop.
+
+    Motion is a plan of constant-acceleration segments, so position is the exact
+    integral of the rate. Positions are unwrapped (rad, may exceed 2 pi).
+    """
+
+    def __init__(self, settings: TableSettings, now: Callable[[], float]) -> None:
+        self.max_rate = settings.max_rate
+        self.acceleration = settings.acceleration
+        self.profile_velocity = settings.profile_velocity
+        self.standstill_rate = settings.standstill_rate
+        self.servo = False
+        self._now = now
+        self._plan = [_Segment(0.0, 0.0, 0.0, 0.0)]
+
+    def servo_on(self) -> None:
+        """Switch the servo on (the table holds its position)."""
+        self.servo = True
+
+    def servo_off(self) -> None:
+        """Stop (decelerating) and switch the servo off."""
+        self.stop()
+        self.servo = False
+
+    def set_max_rate(self, rate: float) -> None:
+        """Largest allowed |rate|, rad/s."""
+        self.max_rate = require_positive("table maximum rate", rate, "rad/s")
+
+    def set_acceleration(self, acceleration: float) -> None:
+        """Acceleration of jogs, moves and stops, rad/s^2."""
+        self.acceleration = require_positive("table acceleration", acceleration, "rad/s^2")
+
+    def set_profile_velocity(self, rate: float) -> None:
+        """Cruise rate of position moves, rad/s, at most the maximum rate."""
+        self.profile_velocity = self._within_max("profile velocity", rate)
+
+    def jog(self, rate: float) -> None:
+        """Accelerate (at the acceleration limit) to ``rate`` rad/s and hold it."""
+        self._require_servo("jog")
+        self._replan(self._ramp_to(self._within_max("jog rate", rate, signed=True)))
+
+    def move_relative(self, angle: float) -> None:
+        """Move by ``angle`` rad from the position at the end of the current motion's stop."""
+        self._require_servo("relative move")
+        require_finite("relative move", angle, "rad")
+        self._move(lambda stopped_at: stopped_at + angle)
+
+    def move_absolute(self, angle: float) -> None:
+        """Move to position ``angle`` rad (stopping first if moving)."""
+        self._require_servo("absolute move")
+        require_finite("absolute move target", angle, "rad")
+        self._move(lambda stopped_at: angle)
+
+    def stop(self) -> None:
+        """Decelerate at the acceleration limit to rest (allowed with the servo off)."""
+        self._replan(self._ramp_to(0.0))
+
+    def motion(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Position (rad), rate (rad/s) and acceleration (rad/s^2) at ``times`` (s, sorted)."""
+        times = np.asarray(times, dtype=float)
+        starts = np.array([segment.start for segment in self._plan])
+        index = np.clip(np.searchsorted(starts, times, side="right") - 1, 0, None)
+        fields = np.array([(s.start, s.position, s.rate, s.acceleration) for s in self._plan])[
+            index
+        ]
+        elapsed = times - fields[..., 0]
+        rate = fields[..., 2] + fields[..., 3] * elapsed
+        position = fields[..., 1] + (fields[..., 2] + 0.5 * fields[..., 3] * elapsed) * elapsed
+        return position, rate, fields[..., 3]
+
+    def status(self) -> TableStatus:
+        """Servo, motion, position and rate now."""
+        now = self._now()
+        position, rate, acceleration = (float(v) for v in self.motion(np.array(now)))
+        moving = abs(rate) > self.standstill_rate or acceleration != 0.0
+        return TableStatus(servo_on=self.servo, moving=moving, position=position, rate=rate)
+
+    def prune(self) -> None:
+        """Forget segments that ended before now."""
+        current = bisect.bisect_right([s.start for s in self._plan], self._now()) - 1
+        del self._plan[: max(current, 0)]
+
+    def _state_now(self) -> tuple[float, float, float]:
+        now = self._now()
+        position, rate, _ = self.motion(np.array(now))
+        return now, float(position), float(rate)
+
+    def _ramp_to(self, target: float) -> list[_Segment]:
+        """Segments from now to ``target`` rad/s at the acceleration limit, then holding it."""
+        now, position, rate = self._state_now()
+        duration = abs(target - rate) / self.acceleration
+        if duration == 0.0:
+            return [_Segment(now, position, rate, 0.0)]
+        push = math.copysign(self.acceleration, target - rate)
+        reached = position + (rate + 0.5 * push * duration) * duration
+        return [_Segment(now, position, rate, push), _Segment(now + duration, reached, target, 0.0)]
+
+    def _move(self, target_of: Callable[[float], float]) -> None:
+        stopping = self._ramp_to(0.0)
+        rest = stopping[-1]
+        target = target_of(rest.position)
+        distance = target - rest.position
+        sign, accel = math.copysign(1.0, distance), self.acceleration
+        cruise_rate = min(self.profile_velocity, math.sqrt(abs(distance) * accel))
+        ramp = cruise_rate / accel
+        cruise = max(abs(distance) / cruise_rate - ramp, 0.0) if cruise_rate > 0.0 else 0.0
+        t, x, v = rest.start, rest.position, sign * cruise_rate
+        plan = stopping[:-1]
+        if cruise_rate > 0.0:
+            plan += [
+                _Segment(t, x, 0.0, sign * accel),
+                _Segment(t + ramp, x + 0.5 * v * ramp, v, 0.0),
+                _Segment(t + ramp + cruise, x + v * (0.5 * ramp + cruise), v, -sign * accel),
+            ]
+        plan.append(_Segment(t + 2.0 * ramp + cruise, target, 0.0, 0.0))
+        self._replan(plan)
+
+    def _replan(self, segments: list[_Segment]) -> None:
+        now = segments[0].start
+        keep = bisect.bisect_right([s.start for s in self._plan], now)
+        self._plan = [s for s in self._plan[:keep] if s.start < now] + segments
+
+    def _within_max(self, label: str, rate: float, *, signed: bool = False) -> float:
+        rate = require_finite(f"table {label}", rate, "rad/s")
+        if not signed and rate <= 0.0:
+            raise InputError(f"table {label} {rate!r} rad/s must be > 0")
+        if abs(rate) > self.max_rate:
+            raise InputError(
+                f"table {label} {rate!r} rad/s exceeds the maximum rate {self.max_rate!r} rad/s"
+            )
+        return rate
+
+    def _require_servo(self, what: str) -> None:
+        if not self.servo:
+            raise InputError(f"table {what} refused: the servo is off (switch it on first)")
+
+
+# ---------------------------------------------------------------------------------------
+# Generator
+
+
+class SweepKind(enum.StrEnum):
+    """Sweep law of the generator."""
+
+    LINEAR = "linear"
+    LOG = "log"
+
+
+@dataclass(frozen=True)
+class _Sweep:
+    kind: SweepKind
+    start: float
+    stop: float
+    period: float
+    continuous: bool
+
+    def phase(self, elapsed: np.ndarray) -> np.ndarray:
+        """Phase (rad) after ``elapsed`` s of one sweep (0 <= elapsed <= period)."""
+        if self.kind is SweepKind.LINEAR:
+            slope = (self.stop - self.start) / self.period
+            return 2.0 * math.pi * (self.start + 0.5 * slope * elapsed) * elapsed
+        ratio = math.log(self.stop / self.start)
+        if ratio == 0.0:
+            return 2.0 * math.pi * self.start * elapsed
+        growth = np.expm1(ratio * elapsed / self.period)
+        return 2.0 * math.pi * self.start * self.period / ratio * growth
+
+    def frequency(self, elapsed: np.ndarray) -> np.ndarray:
+        """Frequency (Hz) after ``elapsed`` s of one sweep."""
+        fraction = elapsed / self.period
+        if self.kind is SweepKind.LINEAR:
+            return self.start + (self.stop - self.start) * fraction
+        return self.start * (self.stop / self.start) ** fraction
+
+
+class Generator:
+    """A sine generator with linear and log sweeps; v(t) = offset + (Vpp / 2) sin(phase(t)).
+
+    The phase is continuous through every change. A continuous sweep repeats from its
+    start frequency; a single sweep waits at the start frequency for :meth:`trigger`,
+    runs once and returns to the start frequency (the DS345's behaviour is [unknown]).
+    Only the sine waveform is modelled.
+    """
+
+    def __init__(self, settings: GeneratorSettings, now: Callable[[], float]) -> None:
+        self.limits = settings
+        self._now = now
+        self.frequency = 1000.0
+        self.amplitude = settings.min_amplitude
+        self.offset = 0.0
+        self.sweep: _Sweep | None = None
+        self._anchor, self._anchor_phase = 0.0, 0.0
+        self._sweep_start: float | None = None
+
+    def set_frequency(self, frequency: float) -> None:
+        """Carrier frequency, Hz; while a sweep is set it takes effect when modulation is off."""
+        frequency = self._checked_frequency("frequency", frequency)
+        if self.sweep is None:
+            self._reanchor()
+        self.frequency = frequency
+
+    def set_amplitude(self, amplitude: float) -> None:
+        """Amplitude, V peak-to-peak, within the generator's limits."""
+        limits = self.limits
+        amplitude = require_finite("generator amplitude", amplitude, "Vpp")
+        if not limits.min_amplitude <= amplitude <= limits.max_amplitude:
+            raise InputError(
+                f"generator amplitude {amplitude!r} Vpp is outside {limits.min_amplitude!r} to "
+                f"{limits.max_amplitude!r} Vpp"
+            )
+        self.amplitude = amplitude
+
+    def set_offset(self, offset: float) -> None:
+        """DC offset, V."""
+        offset = require_finite("generator offset", offset, "V")
+        if abs(offset) > self.limits.max_offset:
+            raise InputError(
+                f"generator offset {offset!r} V exceeds +-{self.limits.max_offset!r} V"
+            )
+        self.offset = offset
+
+    def sine(self, frequency: float, amplitude: float, offset: float = 0.0) -> None:
+        """A sine of ``frequency`` Hz, ``amplitude`` Vpp, ``offset`` V; any sweep stops."""
+        self.modulation_off()
+        self.set_frequency(frequency)
+        self.set_amplitude(amplitude)
+        self.set_offset(offset)
+
+    def set_sweep(
+        self, kind: SweepKind, start: float, stop: float, rate: float, *, continuous: bool
+    ) -> None:
+        """Sweep from ``start`` to ``stop`` Hz, ``rate`` sweeps per second (Hz).
+
+        A continuous sweep starts now; a single sweep waits for :meth:`trigger`.
+        """
+        start = self._checked_frequency("sweep start", start)
+        stop = self._checked_frequency("sweep stop", stop)
+        rate = require_positive("sweep rate", rate, "Hz")
+        self._reanchor()
+        self.sweep = _Sweep(SweepKind(kind), start, stop, 1.0 / rate, continuous)
+        self._sweep_start = self._now() if continuous else None
+
+    def trigger(self) -> None:
+        """Start a single sweep now."""
+        if self.sweep is None or self.sweep.continuous:
+            raise InputError("generator trigger refused: no single sweep is set up")
+        self._reanchor()
+        self._sweep_start = self._now()
+
+    def modulation_off(self) -> None:
+        """Stop any sweep; the carrier stays on at the carrier frequency."""
+        self._reanchor()
+        self.sweep, self._sweep_start = None, None
+
+    def safe_state(self) -> None:
+        """Sweep off, minimum amplitude, zero offset."""
+        self.modulation_off()
+        self.amplitude, self.offset = self.limits.min_amplitude, 0.0
+
+    @property
+    def sweep_done(self) -> bool:
+        """A single sweep has run to its end (or none is running)."""
+        if self.sweep is None or self._sweep_start is None:
+            return True
+        return not self.sweep.continuous and self._now() >= self._sweep_start + self.sweep.period
+
+    def output(self, times: np.ndarray) -> np.ndarray:
+        """Output voltage at ``times`` (s, not before the last change), V."""
+        return self.offset + 0.5 * self.amplitude * np.sin(self.phase(np.asarray(times, float)))
+
+    def instantaneous_frequency(self, times: np.ndarray) -> np.ndarray:
+        """Frequency of the output at ``times``, Hz."""
+        times = np.asarray(times, dtype=float)
+        if self.sweep is None:
+            return np.full_like(times, self.frequency)
+        elapsed, running = self._sweep_time(times)
+        return np.where(running, self.sweep.frequency(elapsed), self.sweep.start)
+
+    def phase(self, times: np.ndarray) -> np.ndarray:
+        """Phase of the output sine at ``times`` (s, not before the last change), rad."""
+        if self.sweep is None:
+            return self._anchor_phase + 2.0 * math.pi * self.frequency * (times - self._anchor)
+        sweep = self.sweep
+        idle = 2.0 * math.pi * sweep.start
+        if self._sweep_start is None:
+            return self._anchor_phase + idle * (times - self._anchor)
+        lead = self._anchor_phase + idle * (self._sweep_start - self._anchor)
+        into = times - self._sweep_start
+        full = float(sweep.phase(np.array(sweep.period)))
+        if sweep.continuous:
+            cycles = np.floor(into / sweep.period)
+            return lead + cycles * full + sweep.phase(into - cycles * sweep.period)
+        within = np.minimum(into, sweep.period)
+        return lead + sweep.phase(within) + idle * (into - within)
+
+    def _sweep_time(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        if self._sweep_start is None:
+            return np.zeros_like(times), np.zeros(times.shape, bool)
+        into = times - self._sweep_start
+        if self.sweep.continuous:
+            return np.mod(into, self.sweep.period), np.ones(times.shape, bool)
+        return into, into < self.sweep.period
+
+    def _reanchor(self) -> None:
+        now = self._now()
+        self._anchor_phase = float(self.phase(np.array(now)))
+        self._anchor = now
+
+    def _checked_frequency(self, label: str, frequency: float) -> float:
+        frequency = require_positive(f"generator {label}", frequency, "Hz")
+        if frequency > self.limits.max_frequency:
+            raise InputError(
+                f"generator {label} {frequency!r} Hz exceeds {self.limits.max_frequency!r} Hz"
+            )
+        return frequency
+
+
+# ---------------------------------------------------------------------------------------
+# Shaker
+
+
+class Shaker:
+    """The shaker's drive (off, white noise, sine) through the beam to a rate fluctuation.
+
+    The noise drive is white, RMS ``level`` V, held over each DAQ sample (so band-limited
+    to half the sample rate); the beam (:class:`~sim_backends.config.ShakerSettings`) is
+    integrated exactly for that held input, and its state rings on through mode changes;
+    once off and rung down below :data:`BEAM_AT_REST` the beam is at rest (exactly zero),
+    so the ring's constant-rate path applies again.
+    """
+
+    def __init__(
+        self,
+        settings: ShakerSettings,
+        step: float,
+        substeps: int,
+        rng: np.random.Generator,
+        now: Callable[[], float],
+    ) -> None:
+        self.max_level = settings.max_level
+        self._now, self._rng, self._substeps, self._step = now, rng, substeps, step
+        self._state = ShakerState(ShakerMode.OFF)
+        wb = 2.0 * math.pi * settings.beam_frequency_hz
+        system = np.zeros((3, 3))
+        system[0, 1] = 1.0
+        system[1] = [
+            -wb * wb,
+            -2.0 * settings.beam_damping_ratio * wb,
+            settings.coupling_gain * wb * wb,
+        ]
+        full, half = expm(system * step), expm(system * 0.5 * step)
+        self._step_matrix, self._step_input = full[:2, :2], full[:2, 2]
+        self._half_matrix, self._half_input = half[:2, :2], half[:2, 2]
+        self._beam = np.zeros(2)
+
+    def off(self) -> None:
+        """Stop shaking (the beam rings down)."""
+        self._state = ShakerState(ShakerMode.OFF, since=self._now())
+
+    def white_noise(self, level: float) -> None:
+        """White-noise drive of RMS ``level`` V."""
+        self._state = ShakerState(ShakerMode.WHITE_NOISE, self._level(level), since=self._now())
+
+    def sine(self, frequency: float, level: float) -> None:
+        """Sine drive of ``frequency`` Hz and peak ``level`` V."""
+        frequency = require_positive("shaker frequency", frequency, "Hz")
+        self._state = ShakerState(ShakerMode.SINE, self._level(level), frequency, self._now())
+
+    def state(self) -> ShakerState:
+        """Mode, level, frequency and the time (s, world time) it was set."""
+        return self._state
+
+    def fluctuation(self, start: float, samples: int) -> tuple[np.ndarray, np.ndarray]:
+        """Rate fluctuation (rad/s) and its derivative (rad/s^2) at the step midpoints.
+
+        Covers ``samples`` DAQ samples (``samples * substeps`` ring steps) from ``start`` s.
+        """
+        steps = samples * self._substeps
+        state = self._state
+        if state.mode is ShakerMode.OFF and not np.any(self._beam):
+            return np.zeros(steps), np.zeros(steps)
+        if state.mode is ShakerMode.WHITE_NOISE:
+            drive = np.repeat(state.level * self._rng.standard_normal(samples), self._substeps)
+        elif state.mode is ShakerMode.SINE:
+            times = start + self._step * np.arange(steps) - state.since
+            drive = state.level * np.sin(2.0 * math.pi * state.frequency * times)
+        else:
+            drive = np.zeros(steps)
+        ends = linear_recurrence(self._step_matrix, np.outer(drive, self._step_input), self._beam)
+        starts = np.vstack([self._beam, ends[:-1]])
+        self._beam = ends[-1]
+        if state.mode is ShakerMode.OFF and np.all(np.abs(self._beam) < BEAM_AT_REST):
+            self._beam = np.zeros(2)
+        middle = starts @ self._half_matrix.T + np.outer(drive, self._half_input)
+        return middle[:, 0], middle[:, 1]
+
+    def _level(self, level: float) -> float:
+        level = require_non_negative("shaker level", level, "V")
+        if level > self.max_level:
+            raise InputError(f"shaker level {level!r} V exceeds {self.max_level!r} V")
+        return level
+
+
+# ---------------------------------------------------------------------------------------
+# Ring, excitation and probes
+
+
+class Ring:
+    """The calibrated macro ring with its point mass: model matrices and its integrator."""
+
+    def __init__(self, settings: RigSettings) -> None:
+        ring = settings.ring
+        self.geometry = calibrate_radial_support(preset("macro"), ring.frequency_hz)
+        self.constants = ring_constants(self.geometry)
+        self.mass_matrix = point_mass_matrix(
+            ring.point_mass_fraction, ring.point_mass_angle, mode=self.geometry.mode
+        )
+        self.damping_ratio = ring.damping_ratio
+        self.integrator = ForcedRing(
+            self.constants,
+            ring.damping_ratio,
+            settings.step,
+            mass_matrix=self.mass_matrix,
+            rate_derivative_terms=ring.rate_derivative_terms,
+        )
+        self.state = np.zeros(4)
+
+    def system(self, rate: float) -> ModalSystem:
+        """The ring's ModalSystem at a constant ``rate`` rad/s (damping as integrated)."""
+        return modal_system(
+            self.constants,
+            rate=rate,
+            damping_ratio=self.damping_ratio,
+            mass_matrix=self.mass_matrix,
+            damping_frequencies=self.integrator.damping_frequencies,
+        )
+
+
+class Excitation:
+    """Generator volts -> amplifier -> magnets -> modal force [F1, F2], m/s^2 per V."""
+
+    def __init__(self, ring: Ring, settings: RigSettings) -> None:
+        excitation = settings.excitation
+        newtons_per_volt = excitation.amplifier_gain * excitation.force_constant
+        self.modal_force_per_volt = sum(
+            modal_force(ring.geometry, newtons_per_volt, angle)
+            for angle in excitation.magnet_angles
+        )
+
+    def forces(self, volts: np.ndarray) -> np.ndarray:
+        """Modal forces (N, 2) for generator voltages (N,) V."""
+        return np.outer(volts, self.modal_force_per_volt)
+
+
+class Probes:
+    """Probe voltages from the modal displacements: u_r averaged over each probe's spot.
+
+    For the n-th mode the average of u_r = q1 cos n theta + q2 sin n theta over
+    +-delta about the probe angle is sinc(n delta) times its value at the angle: a finite
+    spot weakens the signal but does not mix the modes, so a probe exactly at a node of
+    q1 sees q2 only (an angle error, a mass or rotation is what brings q1 in).
+    """
+
+    def __init__(
+        self, probes: tuple[ProbeSettings, ...], mode: int, rngs: list[np.random.Generator]
+    ) -> None:
+        self.settings = probes
+        self._rngs = rngs
+        rows = []
+        for probe in probes:
+            spot = mode * probe.spot_half_angle
+            average = math.sin(spot) / spot if spot else 1.0
+            angle = mode * probe.angle
+            rows.append(probe.sensitivity * average * np.array([math.cos(angle), math.sin(angle)]))
+        self._gain = np.array(rows)
+        self._offset = np.array([probe.offset for probe in probes])
+        self._noise = np.array([probe.noise for probe in probes])
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """Channel names of the probes."""
+        return tuple(probe.name for probe in self.settings)
+
+    def volts(self, displacements: np.ndarray) -> np.ndarray:
+        """Probe voltages (N, probes), V, for modal displacements [q1, q2] (N, 2), m."""
+        clean = displacements @ self._gain.T + self._offset
+        noise = np.column_stack([rng.standard_normal(len(clean)) for rng in self._rngs])
+        return clean + noise * self._noise
+
+
+# ---------------------------------------------------------------------------------------
+# World
+
+
+@dataclass(frozen=True, eq=False)
+class Samples:
+    """Samples of every channel: probes in settings order, then the excitation reference.
+
+    Attributes:
+        start_index: index of the first sample (time start_index / rate, s).
+        rate: sample rate, Hz.
+        channels: channel names.
+        volts: (samples x channels) voltages, V.
+    """
+
+    start_index: int
+    rate: float
+    channels: tuple[str, ...]
+    volts: np.ndarray
+
+
+@dataclass(frozen=True)
+class Truth:
+    """What the model knows about itself at a table rate (what ``labgyro sim info`` prints).
+
+    Attributes:
+        rate: table rate, rad/s.
+        natural_frequencies_hz: undamped natural frequencies, Hz, lower first.
+        drive_resonance_hz: peak of the drive receptance |H11|, Hz.
+        calibration_hz: stationary frequency the ring is calibrated to, Hz.
+        damping_ratio: zeta.
+        point_mass_fraction, point_mass_angle: the mass anomaly (fraction, rad).
+        probes: the probes' settings.
+    """
+
+    rate: float
+    natural_frequencies_hz: NaturalFrequencies
+    drive_resonance_hz: float
+    calibration_hz: float
+    damping_ratio: float
+    point_mass_fraction: float
+    point_mass_angle: float
+    probes: tuple[ProbeSettings, ...]
+
+
+EXCITATION_CHANNEL = "excitation"
+
+
+class World:
+    """The rig on one clock: ``table``, ``generator``, ``shaker``, ``ring``, probes.
+
+    Instruments call the parts' methods; :meth:`advance` integrates everything over time.
+    """
+
+    def __init__(self, settings: RigSettings | None = None, *, clock: Clock | None = None):
+        self.settings = settings = settings or RigSettings()
+        self.clock = clock or FastClock()
+        self._step_index = 0
+        streams = np.random.SeedSequence(settings.seed).spawn(1 + len(settings.probes))
+        rngs = [np.random.default_rng(stream) for stream in streams]
+        self.table = Table(settings.table, self._now)
+        self.generator = Generator(settings.generator, self._now)
+        self.shaker = Shaker(settings.shaker, settings.step, settings.substeps, rngs[0], self._now)
+        self.ring = Ring(settings)
+        self.excitation = Excitation(self.ring, settings)
+        self.probes = Probes(settings.probes, self.ring.geometry.mode, rngs[1:])
+
+    @property
+    def time(self) -> float:
+        """World time, s."""
+        return self._step_index * self.settings.step
+
+    @property
+    def sample_index(self) -> int:
+        """Index of the next sample :meth:`advance` returns."""
+        return self._step_index // self.settings.substeps
+
+    @property
+    def channels(self) -> tuple[str, ...]:
+        """Channel names of :class:`Samples`: the probes, then ``excitation``."""
+        return (*self.probes.names, EXCITATION_CHANNEL)
+
+    def _now(self) -> float:
+        return self.time
+
+    def advance(self, duration: float) -> Samples:
+        """Move time on by ``duration`` s (rounded to whole samples); the samples taken."""
+        duration = require_non_negative("advance duration", duration, "s")
+        return self.advance_samples(round(duration * self.settings.sample_rate))
+
+    def run_until(self, time: float) -> Samples:
+        """Advance to world time ``time`` s (rounded to a sample); not into the past."""
+        time = require_finite("run-until time", time, "s")
+        if time < self.time:
+            raise InputError(f"run-until time {time!r} s is before the world time {self.time!r} s")
+        return self.advance(time - self.time)
+
+    def advance_samples(self, count: int) -> Samples:
+        """Take ``count`` samples (one every 1 / sample_rate s) and move time past them."""
+        if not (isinstance(count, int) and count >= 0):
+            raise InputError(f"sample count {count!r} must be an integer >= 0")
+        start = self.sample_index
+        self.clock.pace(self.time)
+        chunks = [
+            self._chunk(min(CHUNK_SAMPLES, count - done)) for done in range(0, count, CHUNK_SAMPLES)
+        ]
+        volts = np.vstack(chunks) if chunks else np.zeros((0, len(self.channels)))
+        self.clock.pace(self.time)
+        return Samples(start, self.settings.sample_rate, self.channels, volts)
+
+    def truth(self, rate: float = 0.0) -> Truth:
+        """The model's natural frequencies and drive resonance at ``rate`` rad/s, and its setup."""
+        rate = require_finite("table rate", rate, "rad/s")
+        system = self.ring.system(rate)
+        hertz = 1.0 / (2.0 * math.pi)
+        low, high = natural_frequencies(system)
+        ring = self.settings.ring
+        resonance = drive_resonance(system) * hertz if ring.damping_ratio else math.nan
+        return Truth(
+            rate=rate,
+            natural_frequencies_hz=NaturalFrequencies(low * hertz, high * hertz),
+            drive_resonance_hz=resonance,
+            calibration_hz=ring.frequency_hz,
+            damping_ratio=ring.damping_ratio,
+            point_mass_fraction=ring.point_mass_fraction,
+            point_mass_angle=ring.point_mass_angle,
+            probes=self.settings.probes,
+        )
+
+    def safe_state(self) -> None:
+        """Table stopping, generator at minimum amplitude, shaker off."""
+        self.table.stop()
+        self.generator.safe_state()
+        self.shaker.off()
+
+    def _chunk(self, samples: int) -> np.ndarray:
+        substeps, step = self.settings.substeps, self.settings.step
+        steps = samples * substeps
+        start = self.time
+        boundaries = start + step * np.arange(steps + 1)
+        _, rates, accelerations = self.table.motion(boundaries[:-1] + 0.5 * step)
+        fluctuation, derivative = self.shaker.fluctuation(start, samples)
+        drive = self.generator.output(boundaries)
+        forces = self.excitation.forces(drive)
+        states = self.ring.integrator.propagate(
+            self.ring.state, rates + fluctuation, forces, accelerations + derivative
+        )
+        taken = np.vstack([self.ring.state, states[substeps - 1 : -1 : substeps]])
+        self.ring.state = states[-1]
+        self._step_index += steps
+        self.table.prune()
+        probe_volts = self.probes.volts(taken[:, 0::2])
+        return np.column_stack([probe_volts, drive[:-1:substeps]])
