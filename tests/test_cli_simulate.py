@@ -134,3 +134,11 @@ def test_bad_simulate_input_is_one_line_and_exit_2_with_no_file(arguments, named
     assert captured.out == ""
     assert len(captured.err.strip().splitlines()) == 1 and named in captured.err
     assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
+
+
+def test_file_names_sort_in_the_order_the_files_were_made(tmp_path):
+    from labgyro.storage.naming import new_file
+
+    made = [new_file(tmp_path, "run") for _ in range(12)]
+    assert sorted(made) == made and len(set(made)) == 12
+    assert all(path.stat().st_size == 0 for path in made)
