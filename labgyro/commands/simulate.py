@@ -17,7 +17,7 @@ import numpy as np
 
 from labgyro.commands import emit_json, quantity
 from labgyro.commands.progress import ProgressBar
-from labgyro.ring import PRESETS, preset, ring_constants
+from labgyro.ring import PRESETS, mismatch_mass_matrix, preset, ring_constants
 from labgyro.stochastic import Interpretation, RingSDE, Scheme, SimulationResult, ThesisRamp
 from labgyro.stochastic import simulate as integrate
 from labgyro.storage.naming import new_file
@@ -59,6 +59,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="final table rate of the 5 ms ramp (default 2pi rad/s)",
     )
     parser.add_argument(
+        "--mismatch",
+        type=quantity("dimensionless"),
+        default=0.0,
+        help="mass mismatch dm on the sensing coordinate (default 0, as B.2)",
+    )
+    parser.add_argument(
         "--duration", type=quantity("time"), default=0.009, help="simulated time (default 9ms)"
     )
     parser.add_argument("--steps", type=int, default=150_000, help="time steps (default 150000)")
@@ -75,7 +81,12 @@ def run(args: argparse.Namespace) -> int:
     """Simulate, save, plot and report."""
     constants = ring_constants(preset(args.preset))
     sde = RingSDE(
-        constants, args.interpretation, args.zeta, args.mu0, profile=ThesisRamp(args.rate)
+        constants,
+        args.interpretation,
+        args.zeta,
+        args.mu0,
+        profile=ThesisRamp(args.rate),
+        mass_matrix=mismatch_mass_matrix(args.mismatch),
     )
     schemes = SCHEMES if args.scheme == "all" else [args.scheme]
     results: list[SimulationResult] = []
@@ -102,6 +113,7 @@ def run(args: argparse.Namespace) -> int:
         "zeta": args.zeta,
         "mu0": args.mu0,
         "rate_rad_s": args.rate,
+        "mismatch": args.mismatch,
         "duration_s": args.duration,
         "steps": args.steps,
         "paths": args.paths,
