@@ -25,6 +25,14 @@ from drivers.interfaces import (
     ProtocolError,
 )
 
+try:  # POSIX: a pseudo-terminal whose other end has gone raises termios.error (not OSError)
+    from termios import error as _TerminalError
+except ImportError:  # Windows
+    _TerminalError = OSError
+
+#: What a failing port raises: pyserial's errors, the OS's, and a dead pseudo-terminal's.
+PORT_ERRORS = (serial.SerialException, OSError, _TerminalError)
+
 
 class SerialPort(Protocol):
     """The part of a pyserial port the transport uses."""
@@ -193,7 +201,7 @@ class LineTransport:
                 "the port did not accept the command in time",
                 "check the cable and the instrument's handshake settings",
             ) from error
-        except (serial.SerialException, OSError) as error:
+        except PORT_ERRORS as error:
             raise self._port_failure(command, "writing to", error) from error
 
     def _read_reply(self, command: str) -> bytes:
@@ -202,7 +210,7 @@ class LineTransport:
         while True:
             try:
                 byte = self._port.read(1)
-            except (serial.SerialException, OSError) as error:
+            except PORT_ERRORS as error:
                 raise self._port_failure(command, "reading from", error) from error
             if not byte:
                 raise InstrumentTimeout(

@@ -17,7 +17,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
-from labgyro.commands import analyze, bench, model, replay, simulate, stability
+from labgyro.commands import analyze, bench, model, replay, sim, simulate, stability
 from labgyro.errors import InputError
 
 #: The import packages of the labgyro distribution, reported by ``labgyro --version``.
@@ -66,6 +66,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.register(subparsers)
     replay.register(subparsers)
     analyze.register(subparsers)
+    sim.register(subparsers)
     return parser
 
 

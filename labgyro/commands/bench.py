@@ -14,6 +14,7 @@ TARGETS = {
     "rosenstein": "labgyro.bench.rosenstein",
     "stability": "labgyro.bench.stability",
     "storage": "labgyro.bench.storage",
+    "world": "labgyro.bench.world",
 }
 
 

@@ -75,6 +75,14 @@ class FailingWritePort:
         pass
 
 
+def test_a_dead_pseudo_terminal_is_a_communication_error():
+    """pyserial on a pty whose other end closed raises termios.error, which is no OSError."""
+    import termios  # POSIX only; the rig PC (Windows) has no pseudo-terminals
+    port = FailingWritePort(termios.error(5, "Input/output error"))
+    with pytest.raises(CommunicationError, match="Input/output error"):
+        transport(port).query("PVE")
+
+
 def test_write_timeout_is_an_instrument_timeout():
     port = FailingWritePort(serial.SerialTimeoutException("Write timeout"))
     with pytest.raises(InstrumentTimeout, match="did not accept"):

@@ -40,3 +40,9 @@ def quiet_settings():
 def steady_amplitudes():
     """The sine fit at the drive frequency."""
     return _steady_amplitudes
+
+
+@pytest.fixture
+def world() -> World:
+    """The default simulated rig."""
+    return World()

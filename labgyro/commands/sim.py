@@ -1,0 +1,160 @@
+"""``labgyro sim``: the simulated rig's true parameters, and the rig served to real drivers.
+
+``labgyro sim info [--rate RATE] [--json]`` prints what the model knows (World.truth).
+``labgyro sim serve [--pty | --tcp PORT] [--speed X]`` serves the rate table (1291BR)
+and the generator (DS345) on pseudo-terminals or 127.0.0.1 TCP ports, the world in real
+time times X, prints ``NAME ADDRESS`` per instrument and serves until interrupted.
+"""
+
+import argparse
+import math
+import os
+import sys
+import threading
+from typing import Any
+
+from labgyro.commands import emit_json, quantity
+from labgyro.errors import InputError
+from sim_backends.faults import apply_fault_command
+from sim_backends.serve import serve_rig
+from sim_backends.world import Truth, World
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``sim`` subcommand with ``info`` and ``serve``."""
+    parser = subparsers.add_parser(
+        "sim",
+        help="the simulated rig: its true parameters, or serve it to the instrument drivers",
+        description="The simulated rig (manuals/simulators.md).",
+    )
+    actions = parser.add_subparsers(title="actions", dest="action", required=True)
+    info = actions.add_parser(
+        "info",
+        help="print the simulated rig's true parameters",
+        description="The model's natural frequencies, drive resonance, mass anomaly and probes.",
+    )
+    info.add_argument(
+        "--rate",
+        type=quantity("angular_rate"),
+        default=0.0,
+        help="table rate for the frequencies (default 0 rad/s; units e.g. 360deg/s)",
+    )
+    info.add_argument("--json", action="store_true", help="print one JSON document")
+    info.set_defaults(handler=run_info)
+    serve = actions.add_parser(
+        "serve",
+        help="serve the simulated rate table and generator until interrupted",
+        description="Serve the 1291BR and DS345 simulators for the real drivers; prints one "
+        "'NAME ADDRESS' line per instrument (the table on PORT, the generator on PORT+1 "
+        "with --tcp), then serves until Ctrl-C.",
+    )
+    link = serve.add_mutually_exclusive_group()
+    link.add_argument("--pty", action="store_true", help="pseudo-terminals (POSIX; the default)")
+    link.add_argument("--tcp", type=int, metavar="PORT", help="TCP ports PORT, PORT+1 on 127.0.0.1")
+    serve.add_argument(
+        "--speed",
+        type=quantity("dimensionless"),
+        default=1.0,
+        help="world time per wall time, > 0 (default 1: real time)",
+    )
+    serve.add_argument(
+        "--faults",
+        action="store_true",
+        help="read fault commands on standard input, e.g. 'rate_table drop', "
+        "'generator delay 3', 'rate_table clear' (out of band, never on the wire)",
+    )
+    serve.set_defaults(handler=run_serve)
+
+
+def run_info(args: argparse.Namespace) -> int:
+    """Print the rig's truth at ``--rate``."""
+    truth = World().truth(args.rate)
+    if args.json:
+        emit_json(truth_document(truth))
+    else:
+        print(truth_text(truth))
+    return 0
+
+
+def truth_document(truth: Truth) -> dict[str, Any]:
+    """The JSON form of ``truth`` (SI units, named in the keys)."""
+    return {
+        "rate_rad_s": truth.rate,
+        "natural_frequencies_hz": list(truth.natural_frequencies_hz),
+        "drive_resonance_hz": truth.drive_resonance_hz,
+        "calibration_hz": truth.calibration_hz,
+        "damping_ratio": truth.damping_ratio,
+        "mass_anomaly": {
+            "fraction": truth.point_mass_fraction,
+            "angle_rad": truth.point_mass_angle,
+        },
+        "probes": [
+            {
+                "name": probe.name,
+                "angle_rad": probe.angle,
+                "sensitivity_v_per_m": probe.sensitivity,
+                "offset_v": probe.offset,
+                "noise_v": probe.noise,
+                "spot_half_angle_rad": probe.spot_half_angle,
+            }
+            for probe in truth.probes
+        ],
+    }
+
+
+def truth_text(truth: Truth) -> str:
+    """``truth`` for people: degrees where the lab thinks in degrees."""
+    low, high = truth.natural_frequencies_hz
+    lines = [
+        f"table rate          {truth.rate:g} rad/s ({math.degrees(truth.rate):g} deg/s)",
+        f"natural frequencies {low:.6g} Hz, {high:.6g} Hz",
+        f"drive resonance     {truth.drive_resonance_hz:.6g} Hz",
+        f"calibrated to       {truth.calibration_hz:g} Hz at rest",
+        f"damping ratio       {truth.damping_ratio:g}",
+        f"mass anomaly        {truth.point_mass_fraction:g} of the ring's mass at "
+        f"{math.degrees(truth.point_mass_angle):g} deg",
+    ]
+    for probe in truth.probes:
+        lines.append(
+            f"probe {probe.name:<13} {math.degrees(probe.angle):g} deg, "
+            f"{probe.sensitivity:g} V/m, offset {probe.offset:g} V, noise {probe.noise:g} V, "
+            f"spot +-{math.degrees(probe.spot_half_angle):g} deg"
+        )
+    return "\n".join(lines)
+
+
+def run_serve(args: argparse.Namespace, stop: threading.Event | None = None) -> int:
+    """Serve until Ctrl-C (or until ``stop`` is set); exit status 0."""
+    if not (math.isfinite(args.speed) and args.speed > 0.0):
+        raise InputError(f"--speed {args.speed!r} must be > 0")
+    if args.tcp is not None and not 0 <= args.tcp <= 65534:
+        raise InputError(f"--tcp {args.tcp}: the ports PORT and PORT+1 must be in 0-65535")
+    if args.tcp is None and not hasattr(os, "openpty"):
+        raise InputError("pseudo-terminals need a POSIX system: use --tcp PORT")
+    stop = stop or threading.Event()
+    try:
+        with serve_rig(World(), tcp_port=args.tcp, speed=args.speed) as rig:
+            for name, address in rig.addresses.items():
+                print(f"{name} {address}", flush=True)
+            if args.faults:
+                _fault_console(rig, stop)
+            while not stop.wait(0.2):
+                pass
+    except KeyboardInterrupt:
+        print("labgyro sim serve: stopped", file=sys.stderr)
+    return 0
+
+
+def _fault_console(rig, stop: threading.Event) -> None:
+    """Apply the fault commands typed on standard input until it closes (in a thread)."""
+
+    def read() -> None:
+        for line in sys.stdin:
+            if not line.strip():
+                continue
+            try:
+                print(apply_fault_command(line, rig.links), flush=True)
+            except InputError as error:
+                print(f"labgyro sim serve: error: {error}", file=sys.stderr, flush=True)
+
+    threading.Thread(target=read, name="fault console", daemon=True).start()

@@ -1,0 +1,88 @@
+"""The 1291BR byte simulator: wire bytes in, reply bytes out, the world's table as truth."""
+
+import dataclasses
+import math
+
+import pytest
+
+from drivers.aerosmith_1291br import AerosmithSettings
+from sim_backends.aerosmith_sim import AerosmithSimulator
+from sim_backends.world import World
+
+ERROR = b"?\r\n>"
+
+
+def test_each_command_gets_its_reply_and_the_prompt_even_split_across_reads(world):
+    simulator = AerosmithSimulator(world)
+    assert simulator.feed(b"SR") == b""
+    assert simulator.feed(b"V1\rPP") == b"\r\n>"
+    assert simulator.feed(b"O\r") == b"0\r\n>"
+    assert world.table.servo
+
+
+@pytest.mark.parametrize("spelling", [b"JOG360\r", b"JOG 360\r", b"jog 360\r\n"])
+def test_thesis_and_driver_spellings_jog_the_table_in_degrees_per_second(world, spelling):
+    simulator = AerosmithSimulator(world)
+    simulator.feed(b"SRV1\r")
+    assert simulator.feed(spelling) == b"\r\n>"
+    world.advance(3.0)
+    assert world.table.status().rate == pytest.approx(2 * math.pi)
+    assert simulator.feed(b"PVE\r") == b"360\r\n>"
+
+
+def test_dir_sets_the_sense_and_ppo_wraps_to_one_turn(world):
+    simulator = AerosmithSimulator(world)
+    simulator.feed(b"SRV1\rVEL90\rACL180\rDIR0\rRMO90\r")
+    world.advance(5.0)
+    assert world.table.status().position == pytest.approx(-math.pi / 2)
+    assert simulator.feed(b"PPO\r") == b"270\r\n>"
+    assert AerosmithSimulator(world, wrap_degrees=None).feed(b"PPO\r") == b"-90\r\n>"
+
+
+def test_mco_is_complete_only_at_rest_on_the_target(world):
+    settings = AerosmithSettings(motion_complete_reply=0)
+    simulator = AerosmithSimulator(world, settings)
+    simulator.feed(b"SRV1\rMOV45\r")
+    assert simulator.feed(b"MCO0.1\r") == b"1\r\n>"
+    world.advance(5.0)
+    assert simulator.feed(b"MCO0.1\r") == b"0\r\n>"
+    assert simulator.feed(b"STA\r") == b"1\r\n>"  # servo on, not moving
+
+
+@pytest.mark.parametrize(
+    "command",
+    [
+        b"JOG360\r",
+        b"SRV1\rJOG600\r",
+        b"SRV1\rJOG-10\r",
+        b"XYZ\r",
+        b"PPO5\r",
+        b"MXV\r",
+        b"MXVabc\r",
+        b"SRV2\r",
+        b"JOG\xff\r",
+    ],
+)
+def test_refused_unknown_and_malformed_commands_get_the_error_reply(world, command):
+    replies = AerosmithSimulator(world).feed(command)
+    assert replies.endswith(ERROR)
+    assert world.table.status().rate == 0.0
+
+
+def test_a_signed_argument_is_taken_with_signed_arguments(world):
+    simulator = AerosmithSimulator(world, AerosmithSettings(signed_arguments=True))
+    simulator.feed(b"SRV1\rJOG-90\r")
+    world.advance(2.0)
+    assert world.table.status().rate == pytest.approx(-math.pi / 2)
+
+
+def test_changed_wire_settings_apply_to_the_simulator():
+    line = dataclasses.replace(
+        AerosmithSettings().line, write_terminator=b"\n", read_terminators=(b"#",)
+    )
+    settings = AerosmithSettings(line=line, error_markers=(b"ERR",), positive_direction=0)
+    world = World()
+    simulator = AerosmithSimulator(world, settings)
+    assert simulator.feed(b"SRV1\nDIR0\nJOG90\nNOPE\n") == b"\r\n#\r\n#\r\n#ERR\r\n#"
+    world.advance(2.0)
+    assert world.table.status().rate == pytest.approx(math.pi / 2)  # DIR0 is positive here
