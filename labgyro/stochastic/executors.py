@@ -46,14 +46,14 @@ def map_cells(
 
 
 def _on_dask(function, cells, scheduler, report) -> list:
+    if scheduler is None:
+        raise InputError("the dask executor needs --scheduler ADDRESS (e.g. tcp://host:8786)")
     try:
         import distributed
     except ImportError:
         raise InputError(
             "the dask executor needs the 'distributed' extra: pip install 'labgyro[distributed]'"
         ) from None
-    if scheduler is None:
-        raise InputError("the dask executor needs --scheduler ADDRESS (e.g. tcp://host:8786)")
     owns = not isinstance(scheduler, distributed.Client)
     client = distributed.Client(scheduler, timeout="10s") if owns else scheduler
     try:
