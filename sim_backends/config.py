@@ -72,6 +72,9 @@ class ProbeSettings:
         offset: voltage at zero deflection, V.
         noise: RMS of white voltage noise per sample, V (>= 0).
         spot_half_angle: half-width of the sensed spot seen from the ring's centre, rad.
+        nonlinearity: quadratic coefficient c of the probe's response to a deflection d,
+            1/m: volts = sensitivity (d + c d^2) + offset (0: linear; eddy-current probes
+            lose linearity at large deflections, as the rig's large vibrations showed).
     """
 
     name: str
@@ -80,6 +83,7 @@ class ProbeSettings:
     offset: float = 0.0
     noise: float = 1e-3
     spot_half_angle: float = 0.05
+    nonlinearity: float = 0.0
 
     def __post_init__(self) -> None:
         require_finite(f"probe {self.name!r} angle", self.angle, "rad")
@@ -88,6 +92,7 @@ class ProbeSettings:
             raise InputError(f"probe {self.name!r} sensitivity 0.0 V/m must not be zero")
         require_finite(f"probe {self.name!r} offset", self.offset, "V")
         require_non_negative(f"probe {self.name!r} noise", self.noise, "V")
+        require_finite(f"probe {self.name!r} nonlinearity", self.nonlinearity, "1/m")
         spot = require_non_negative(f"probe {self.name!r} spot half-angle", self.spot_half_angle)
         if spot >= math.pi / 2:
             raise InputError(f"probe {self.name!r} spot half-angle {spot!r} rad must be < pi/2")

@@ -576,8 +576,10 @@ class Probes:
             spot = mode * probe.spot_half_angle
             average = math.sin(spot) / spot if spot else 1.0
             angle = mode * probe.angle
-            rows.append(probe.sensitivity * average * np.array([math.cos(angle), math.sin(angle)]))
-        self._gain = np.array(rows)
+            rows.append(average * np.array([math.cos(angle), math.sin(angle)]))
+        self._shape = np.array(rows)
+        self._sensitivity = np.array([probe.sensitivity for probe in probes])
+        self._nonlinearity = np.array([probe.nonlinearity for probe in probes])
         self._offset = np.array([probe.offset for probe in probes])
         self._noise = np.array([probe.noise for probe in probes])
 
@@ -587,8 +589,14 @@ class Probes:
         return tuple(probe.name for probe in self.settings)
 
     def volts(self, displacements: np.ndarray) -> np.ndarray:
-        """Probe voltages (N, probes), V, for modal displacements [q1, q2] (N, 2), m."""
-        clean = displacements @ self._gain.T + self._offset
+        """Probe voltages (N, probes), V, for modal displacements [q1, q2] (N, 2), m.
+
+        volts = sensitivity (d + nonlinearity d^2) + offset + noise, with d the radial
+        deflection averaged over the probe's spot (m).
+        """
+        deflection = displacements @ self._shape.T
+        sensed = deflection + self._nonlinearity * deflection**2
+        clean = sensed * self._sensitivity + self._offset
         noise = np.column_stack([rng.standard_normal(len(clean)) for rng in self._rngs])
         return clean + noise * self._noise
 

@@ -217,8 +217,25 @@ def test_the_real_time_clock_sleeps_until_wall_time_catches_up():
         (lambda: World(RigSettings(ring=RingSettings(frequency_hz=5.0))), "below the 7.52"),
         (lambda: World().advance(-1.0), "advance duration -1.0 s must be >= 0"),
         (lambda: RealTimeClock(0.0), "clock speed factor 0.0 must be > 0"),
+        (lambda: ProbeSettings("p", 0.0, nonlinearity=math.inf), "nonlinearity inf 1/m"),
     ],
 )
 def test_bad_settings_are_refused_with_the_value_and_the_limit(make, message):
     with pytest.raises(InputError, match=message):
         make()
+
+
+def test_a_nonlinear_probe_reads_sensitivity_times_d_plus_c_d_squared():
+    """Two noiseless probes at one angle, one linear: the other's volts follow from its d."""
+    c = 2e3  # 1/m: 2 % at 10 um
+    probes = (
+        ProbeSettings("linear", 0.0, noise=0.0, offset=0.1),
+        ProbeSettings("quadratic", 0.0, noise=0.0, offset=0.1, nonlinearity=c),
+    )
+    world = World(RigSettings(probes=probes))
+    world.generator.sine(10.4, 2.0)
+    volts = world.advance(3.0).volts
+    deflection = (volts[:, 0] - 0.1) / probes[0].sensitivity
+    assert np.max(np.abs(deflection)) > 1e-6  # the ring is moving
+    expected = probes[1].sensitivity * (deflection + c * deflection**2) + 0.1
+    np.testing.assert_allclose(volts[:, 1], expected, rtol=1e-12, atol=1e-12)
