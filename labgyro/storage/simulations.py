@@ -18,16 +18,15 @@ Layout (schema ``labgyro.simulation``, version 1; every dataset carries ``units`
 
 import json
 from collections.abc import Sequence
-from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
 import h5py
 import numpy as np
 
-import labgyro
 from labgyro.errors import InputError
 from labgyro.stochastic import SimulationResult
+from labgyro.storage.result_files import write_root_attributes
 
 SCHEMA, SCHEMA_VERSION = "labgyro.simulation", 1
 STATE_UNITS = "m, m/s, m, m/s (X = [q1, q1', q2, q2'])"
@@ -40,14 +39,13 @@ def write_simulation(
     if not results:
         raise InputError("there are no simulation results to write")
     with h5py.File(path, "w") as file:
-        file.attrs.update(
-            schema=SCHEMA,
-            schema_version=SCHEMA_VERSION,
-            labgyro_version=labgyro.__version__,
-            created_utc=datetime.now(UTC).isoformat(timespec="seconds"),
+        write_root_attributes(
+            file,
+            SCHEMA,
+            SCHEMA_VERSION,
+            parameters,
             interpretation=results[0].interpretation.value,
             seed=results[0].seed,
-            parameters=json.dumps(parameters, sort_keys=True),
         )
         for result in results:
             group = file.create_group(result.scheme.value)

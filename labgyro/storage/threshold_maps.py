@@ -12,16 +12,14 @@ Layout (schema ``labgyro.stability``, version 1):
     /table_4_1/                (only with --table-4-1) one dataset per column of the rows
 """
 
-import json
 from dataclasses import asdict
-from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
 import h5py
 import numpy as np
 
-import labgyro
+from labgyro.storage.result_files import write_root_attributes
 
 SCHEMA, SCHEMA_VERSION = "labgyro.stability", 1
 UNITS = {"zeta": "1", "mu0": "rad/sqrt(s)", "mu_thesis": "1", "searched_to": "rad/sqrt(s)"}
@@ -43,13 +41,7 @@ def write_stability(
 ) -> Path:
     """Write threshold ``maps`` (criterion -> list of Threshold) and Table 4.1 ``table`` rows."""
     with h5py.File(path, "w") as file:
-        file.attrs.update(
-            schema=SCHEMA,
-            schema_version=SCHEMA_VERSION,
-            labgyro_version=labgyro.__version__,
-            created_utc=datetime.now(UTC).isoformat(timespec="seconds"),
-            parameters=json.dumps(parameters, sort_keys=True),
-        )
+        write_root_attributes(file, SCHEMA, SCHEMA_VERSION, parameters)
         for criterion, thresholds in maps.items():
             group = file.create_group(f"maps/{criterion}")
             group.attrs.update(
