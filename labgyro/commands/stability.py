@@ -250,26 +250,14 @@ def _plot(path: Path, maps, args) -> Path:
                 symbol=None if len(finite) > 1 else "s",
             )
         )
-    stable = [(z, m) for z, m, milstein, _ in THESIS_TABLE_4_1 if milstein < 0]
-    unstable = [(z, m) for z, m, milstein, _ in THESIS_TABLE_4_1 if milstein > 0]
-    curves.append(
-        Curve(
-            [z for z, _ in stable],
-            [m for _, m in stable],
-            "thesis Table 4.1: stable",
-            (90, 90, 90),
-            symbol="o",
+    for unstable, label, colour, symbol in [
+        (False, "thesis Table 4.1: stable", (90, 90, 90), "o"),
+        (True, "thesis Table 4.1: unstable", (200, 0, 0), "x"),
+    ]:
+        points = [(z, m) for z, m, milstein, _ in THESIS_TABLE_4_1 if (milstein > 0) == unstable]
+        curves.append(
+            Curve([z for z, _ in points], [m for _, m in points], label, colour, symbol=symbol)
         )
-    )
-    curves.append(
-        Curve(
-            [z for z, _ in unstable],
-            [m for _, m in unstable],
-            "thesis Table 4.1: unstable",
-            (200, 0, 0),
-            symbol="x",
-        )
-    )
     return save_figure(
         path,
         [
