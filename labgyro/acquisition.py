@@ -10,7 +10,9 @@ On hardware and on a simulated rig paced in real time the pump reads continuousl
 ("free-running"). On virtual time (the simulated rig as fast as possible, a computed or
 replayed source) there is nothing to keep up with: the pump reads only as far as
 someone waits, and ``demand(index)`` tells the rig's clock how far the world may go, so
-a ten-minute experiment still takes milliseconds and stays deterministic.
+a ten-minute experiment still takes milliseconds and stays deterministic; and it waits
+for a subscriber that falls behind (``throttle``: the run writer's disk) rather than
+pile up blocks for it, since no sample is lost by waiting there.
 
 A subscriber's failure (the writer's disk, its memory budget) or the DAQ's (overflow,
 timeout) stops the pump; the failure is raised to every waiter and by :meth:`check`.
@@ -55,7 +57,10 @@ class Acquisition:
 
     ``demand``: on virtual time, called with the run's sample index up to which samples
     are waited for (None: free-running). ``release``: called before the DAQ stops, so
-    that a reader waiting on virtual time returns.
+    that a reader waiting on virtual time returns. ``throttle``: on virtual time, called
+    before each read with a timeout (s); it returns whether the pump may read now (False:
+    it asks again), so that a slow subscriber is waited for. A free-running pump never
+    calls it.
     """
 
     def __init__(
@@ -64,9 +69,11 @@ class Acquisition:
         *,
         demand: Callable[[int], None] | None = None,
         release: Callable[[], None] | None = None,
+        throttle: Callable[[float], bool] | None = None,
     ) -> None:
         self.daq = daq
         self._demand_hook, self._release = demand, release
+        self._throttle = throttle if demand is not None else None
         self._subscribers: list[Subscriber] = []
         self._changed = threading.Condition()
         self._demanded = 0
@@ -189,6 +196,8 @@ class Acquisition:
                         self._changed.wait()
                     if self._stopping:
                         return
+                if self._throttle is not None and not self._throttle(POLL_S):
+                    continue  # a subscriber is behind; look at stop and demand again
                 try:
                     block = self.daq.read_block()
                 except DataLossError:

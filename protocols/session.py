@@ -113,7 +113,9 @@ class Session:
         self.control = control
         self.daq = daq if daq is not None else rig.daq
         demand, release = rig.pacing() if daq is None else (lambda index: None, None)
-        self.acquisition = Acquisition(self.daq, demand=demand, release=release)
+        self.acquisition = Acquisition(
+            self.daq, demand=demand, release=release, throttle=self._writer_has_room
+        )
         self._writer = writer
         self._planned_s = max(planned_s, 1e-9)
         self._label = ""
@@ -125,6 +127,13 @@ class Session:
         self._records: list[dict[str, Any]] = []
 
     # -- acquisition -----------------------------------------------------------------------
+
+    def _writer_has_room(self, timeout: float) -> bool:
+        """On virtual time: whether the run writer has room for more (half its budget free)."""
+        writer = self._writer
+        if writer is None or writer.memory_budget is None:
+            return True
+        return writer.wait_for_room(writer.memory_budget // 2, timeout)
 
     def start(self) -> None:
         """Start the acquisition (index 0 of the run file) and its subscribers."""

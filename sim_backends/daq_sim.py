@@ -51,6 +51,8 @@ class SimulatedDAQ:
                 for channel in self._channels
             ]
         ).T
+        self._clipped = bool(np.isfinite(self._calibration[2]).any())
+        self._units = tuple(channel.unit for channel in self._channels)
         names = tuple(channel.name for channel in self._channels)
         if names != world.channels:
             raise InputError(f"DAQ channels {names} must be the world's channels {world.channels}")
@@ -106,13 +108,18 @@ class SimulatedDAQ:
             self._lose(f"buffer overflow (injected): block at sample {samples.start_index} lost")
         self._expected = self.world.sample_index
         offsets, sensitivities, limits = self._calibration
-        volts = np.clip(self._volts_at_the_inputs(samples.volts), -limits, limits)
+        volts = self._volts_at_the_inputs(samples.volts)
+        if self._clipped:
+            volts = np.minimum(volts, limits)
+            np.maximum(volts, -limits, out=volts)
+        volts = volts - offsets
+        volts /= sensitivities
         return Block(
             start_index=samples.start_index - self._first,
-            rate=self.rate,
+            rate=samples.rate,
             channels=samples.channels,
-            units=tuple(channel.unit for channel in self._channels),
-            data=(volts - offsets) / sensitivities,
+            units=self._units,
+            data=volts,
         )
 
     def _volts_at_the_inputs(self, volts: np.ndarray) -> np.ndarray:

@@ -32,6 +32,7 @@ from labgyro.ring import (
     preset,
     ring_constants,
 )
+from labgyro.stochastic import forced
 from labgyro.stochastic.forced import ForcedRing, held_input_midpoints
 from labgyro.validation import require_finite, require_non_negative, require_positive
 from sim_backends.config import (
@@ -46,6 +47,34 @@ from sim_backends.config import (
 BEAM_AT_REST = 1e-15
 #: Output samples integrated per chunk (bounds memory; the result does not depend on it).
 CHUNK_SAMPLES = 4096
+#: Normal draws a noise stream takes from its generator at once (the draws do not depend on it).
+DRAWS_AHEAD = 4096
+
+
+class NormalStream:
+    """Unit normal draws of one or more generators, each in its own order, drawn ahead.
+
+    numpy's Generator fills its output in order, so n draws and then m are the n + m of
+    one call: drawing ahead changes no number, and saves a call per block.
+    """
+
+    def __init__(self, rngs: list[np.random.Generator]) -> None:
+        self._rngs = rngs
+        self._ahead = np.empty((len(rngs), 0))
+        self._used = 0
+
+    def take(self, count: int) -> np.ndarray:
+        """The next ``count`` draws of each generator, (generators, count)."""
+        if self._used + count > self._ahead.shape[1]:
+            kept = self._ahead[:, self._used :]
+            fresh = np.empty((len(self._rngs), max(DRAWS_AHEAD, count - kept.shape[1])))
+            for rng, row in zip(self._rngs, fresh, strict=True):
+                rng.standard_normal(out=row)
+            self._ahead, self._used = np.hstack([kept, fresh]), 0
+        taken = self._ahead[:, self._used : self._used + count]
+        self._used += count
+        return taken
+
 
 # ---------------------------------------------------------------------------------------
 # Clocks
@@ -187,15 +216,31 @@ class Table:
     def motion(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Position (rad), rate (rad/s) and acceleration (rad/s^2) at ``times`` (s, sorted)."""
         times = np.asarray(times, dtype=float)
+        fields, elapsed = self._segments_at(times)
+        position = fields[..., 1] + (fields[..., 2] + 0.5 * fields[..., 3] * elapsed) * elapsed
+        return (position, *self._rate(times, fields, elapsed))
+
+    def rate(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Rate (rad/s) and acceleration (rad/s^2) at ``times`` (s, sorted; an array)."""
+        fields, elapsed = self._segments_at(times)
+        return self._rate(times, fields, elapsed)
+
+    def _segments_at(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Each time's segment (start, position, rate, acceleration) and the time into it."""
         plan = self._plan_fields()
         if times.size and times.flat[0] >= plan[-1, 0]:  # all in the last segment
             fields = plan[-1]
         else:
             fields = plan[np.maximum(np.searchsorted(plan[:, 0], times, side="right") - 1, 0)]
-        elapsed = times - fields[..., 0]
+        return fields, times - fields[..., 0]
+
+    @staticmethod
+    def _rate(
+        times: np.ndarray, fields: np.ndarray, elapsed: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         rate = fields[..., 2] + fields[..., 3] * elapsed
-        position = fields[..., 1] + (fields[..., 2] + 0.5 * fields[..., 3] * elapsed) * elapsed
-        return position, rate, np.broadcast_to(fields[..., 3], times.shape)
+        acceleration = fields[..., 3] if fields.ndim == 2 else np.full(times.shape, fields[3])
+        return rate, acceleration
 
     def status(self) -> TableStatus:
         """Servo, motion, position and rate now."""
@@ -475,7 +520,8 @@ class Shaker:
         now: Callable[[], float],
     ) -> None:
         self.max_level = settings.max_level
-        self._now, self._rng, self._substeps, self._step = now, rng, substeps, step
+        self._now, self._substeps, self._step = now, substeps, step
+        self._draws = NormalStream([rng])
         self._state = ShakerState(ShakerMode.OFF)
         self._waveform: tuple[np.ndarray, float] | None = None
         wb = 2.0 * math.pi * settings.beam_frequency_hz
@@ -532,28 +578,49 @@ class Shaker:
 
         Covers ``samples`` DAQ samples (``samples * substeps`` ring steps) from ``start`` s.
         """
+        drive = self.drive(start, samples)
+        if drive is None:
+            steps = samples * self._substeps
+            return np.zeros(steps), np.zeros(steps)
+        middle, beam = held_input_midpoints(*self.beam_maps, drive, self._beam)
+        self.settle(beam)
+        return middle[:, 0], middle[:, 1]
+
+    def drive(self, start: float, samples: int) -> np.ndarray | None:
+        """The drive (V) held over each ring step of ``samples`` DAQ samples from ``start`` s.
+
+        None while the shaker is off and its beam at rest (no fluctuation at all).
+        """
         steps = samples * self._substeps
         state = self._state
         if state.mode is ShakerMode.OFF and not self._beam.any():
-            return np.zeros(steps), np.zeros(steps)
+            return None
         if self._waveform is not None:
             volts, rate = self._waveform
             times = start + self._step * np.arange(steps) - state.since
-            drive = volts[np.floor(times * rate + 1e-9).astype(np.int64) % volts.size]
-        elif state.mode is ShakerMode.WHITE_NOISE:
-            drive = np.repeat(state.level * self._rng.standard_normal(samples), self._substeps)
-        elif state.mode is ShakerMode.SINE:
+            return volts[np.floor(times * rate + 1e-9).astype(np.int64) % volts.size]
+        if state.mode is ShakerMode.WHITE_NOISE:
+            return np.repeat(state.level * self._draws.take(samples)[0], self._substeps)
+        if state.mode is ShakerMode.SINE:
             times = start + self._step * np.arange(steps) - state.since
-            drive = state.level * np.sin(2.0 * math.pi * state.frequency * times)
-        else:
-            drive = np.zeros(steps)
-        middle, self._beam = held_input_midpoints(
-            self._step_matrix, self._step_input, self._half_matrix, self._half_input, drive,
-            self._beam,
-        )  # fmt: skip
-        if state.mode is ShakerMode.OFF and np.all(np.abs(self._beam) < BEAM_AT_REST):
-            self._beam = np.zeros(2)
-        return middle[:, 0], middle[:, 1]
+            return state.level * np.sin(2.0 * math.pi * state.frequency * times)
+        return np.zeros(steps)
+
+    @property
+    def beam_maps(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The beam's exact maps for a held drive: whole step (2 x 2, 2), half step (2 x 2, 2)."""
+        return self._step_matrix, self._step_input, self._half_matrix, self._half_input
+
+    @property
+    def beam(self) -> np.ndarray:
+        """A copy of the beam's state: rate fluctuation (rad/s) and its derivative (rad/s^2)."""
+        return self._beam.copy()
+
+    def settle(self, beam: np.ndarray) -> None:
+        """Take the beam's state after a run of steps; off and rung down, it is at rest (zero)."""
+        if self._state.mode is ShakerMode.OFF and np.all(np.abs(beam) < BEAM_AT_REST):
+            beam = np.zeros(2)
+        self._beam = beam
 
     def _level(self, level: float) -> float:
         level = require_non_negative("shaker level", level, "V")
@@ -598,6 +665,8 @@ class Ring:
             mass_matrix=self.mass_matrix,
             rate_derivative_terms=self._rate_derivative_terms,
         )
+        #: The integrator's (A0 .. A3, B, scale) for the compiled kernels.
+        self.kernel_arrays = self.integrator.kernel_arrays()
 
     def system(self, rate: float) -> ModalSystem:
         """The ring's ModalSystem at a constant ``rate`` rad/s (damping as integrated)."""
@@ -623,7 +692,7 @@ class Excitation:
 
     def forces(self, volts: np.ndarray) -> np.ndarray:
         """Modal forces (N, 2) for generator voltages (N,) V."""
-        return np.outer(volts, self.modal_force_per_volt)
+        return volts[:, None] * self.modal_force_per_volt
 
 
 class Probes:
@@ -639,7 +708,7 @@ class Probes:
         self, probes: tuple[ProbeSettings, ...], mode: int, rngs: list[np.random.Generator]
     ) -> None:
         self.settings = probes
-        self._rngs = rngs
+        self._draws = NormalStream(rngs)
         rows = []
         for probe in probes:
             spot = mode * probe.spot_half_angle
@@ -651,25 +720,32 @@ class Probes:
         self._nonlinearity = np.array([probe.nonlinearity for probe in probes])
         self._offset = np.array([probe.offset for probe in probes])
         self._noise = np.array([probe.noise for probe in probes])
+        self.coefficients = np.column_stack(
+            [self._shape, self._sensitivity, self._nonlinearity, self._offset, self._noise]
+        )
+        """Per probe: shape (2), sensitivity (V/m), non-linearity (1/m), offset (V), noise (V)."""
 
     @property
     def names(self) -> tuple[str, ...]:
         """Channel names of the probes."""
         return tuple(probe.name for probe in self.settings)
 
-    def volts(self, displacements: np.ndarray) -> np.ndarray:
+    def draws(self, count: int) -> np.ndarray:
+        """The next ``count`` unit normal draws of each probe's noise, (probes, count)."""
+        return self._draws.take(count)
+
+    def volts(self, displacements: np.ndarray, draws: np.ndarray | None = None) -> np.ndarray:
         """Probe voltages (N, probes), V, for modal displacements [q1, q2] (N, 2), m.
 
         volts = sensitivity (d + nonlinearity d^2) + offset + noise, with d the radial
-        deflection averaged over the probe's spot (m).
+        deflection averaged over the probe's spot (m) and the noise the probe's RMS times
+        ``draws`` (probes, N; the next of :meth:`draws` if None).
         """
         deflection = displacements @ self._shape.T
         sensed = deflection + self._nonlinearity * deflection**2
         clean = sensed * self._sensitivity + self._offset
-        noise = np.empty((len(self._rngs), len(clean)))
-        for rng, row in zip(self._rngs, noise, strict=True):
-            rng.standard_normal(out=row)
-        return clean + noise.T * self._noise
+        draws = self.draws(len(clean)) if draws is None else draws
+        return clean + draws.T * self._noise
 
 
 # ---------------------------------------------------------------------------------------
@@ -720,6 +796,8 @@ class Truth:
 
 
 EXCITATION_CHANNEL = "excitation"
+#: The shaker's drive while it is off and at rest: no beam steps.
+_NO_DRIVE = np.zeros(0)
 
 
 class World:
@@ -740,6 +818,8 @@ class World:
         self.ring = Ring(settings)
         self.excitation = Excitation(self.ring, settings)
         self.probes = Probes(settings.probes, self.ring.geometry.mode, rngs[1:])
+        self._channels = (*self.probes.names, EXCITATION_CHANNEL)
+        self._offsets: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
     @property
     def time(self) -> float:
@@ -754,7 +834,7 @@ class World:
     @property
     def channels(self) -> tuple[str, ...]:
         """Channel names of :class:`Samples`: the probes, then ``excitation``."""
-        return (*self.probes.names, EXCITATION_CHANNEL)
+        return self._channels
 
     def _now(self) -> float:
         return self.time
@@ -817,17 +897,53 @@ class World:
         substeps, step = self.settings.substeps, self.settings.step
         steps = samples * substeps
         start = self.time
-        boundaries = start + step * np.arange(steps + 1)
-        _, rates, accelerations = self.table.motion(boundaries[:-1] + 0.5 * step)
-        fluctuation, derivative = self.shaker.fluctuation(start, samples)
+        if steps not in self._offsets:
+            if len(self._offsets) > 8:  # a few block lengths recur; the rest need not be kept
+                self._offsets.clear()
+            offsets = step * np.arange(steps + 1)
+            self._offsets[steps] = offsets, offsets[:-1] + 0.5 * step
+        boundaries, midpoints = (start + offsets for offsets in self._offsets[steps])
+        rates, accelerations = self.table.rate(midpoints)
         drive = self.generator.output(boundaries)
-        forces = self.excitation.forces(drive)
-        states = self.ring.integrator.propagate(
-            self.ring.state, rates + fluctuation, forces, accelerations + derivative
-        )
-        taken = np.vstack([self.ring.state, states[substeps - 1 : -1 : substeps]])
-        self.ring.state = states[-1]
+        draws = self.probes.draws(samples)
+        ring, shaker, probes = self.ring, self.shaker, len(self.probes.settings)
+        kernel = self._compiled_block(rates, accelerations, drive, draws)
+        if kernel is not None:
+            volts = np.empty((samples, probes + 1))
+            beam_drive, beam = shaker.drive(start, samples), shaker.beam
+            ring.state = np.array(ring.state, dtype=float)
+            kernel.propagate_sampled(
+                *ring.kernel_arrays, step, substeps, ring.state, rates, accelerations,
+                shaker.beam_maps, _NO_DRIVE if beam_drive is None else beam_drive, beam, drive,
+                self.excitation.modal_force_per_volt, self.probes.coefficients, draws, volts,
+            )  # fmt: skip
+            if beam_drive is not None:
+                shaker.settle(beam)
+        else:
+            fluctuation, derivative = shaker.fluctuation(start, samples)
+            rates, accelerations = rates + fluctuation, accelerations + derivative
+            forces = self.excitation.forces(drive)
+            states = ring.integrator.propagate(ring.state, rates, forces, accelerations)
+            taken = np.vstack([ring.state, states[substeps - 1 : -1 : substeps]])
+            ring.state = states[-1]
+            probe_volts = self.probes.volts(taken[:, 0::2], draws)
+            volts = np.column_stack([probe_volts, drive[:-1:substeps]])
         self._step_index += steps
         self.table.prune()
-        probe_volts = self.probes.volts(taken[:, 0::2])
-        return np.column_stack([probe_volts, drive[:-1:substeps]])
+        return volts
+
+    def _compiled_block(self, rates, accelerations, drive, draws):
+        """The compiled kernels for this chunk's steps and samples, or None (numpy steps)."""
+        ring, shaker, substeps = self.ring, self.shaker, self.settings.substeps
+        probes = self.probes.coefficients
+        return forced.compiled_after_warm_up(
+            rates.size,
+            "propagate_sampled",
+            lambda k: k.propagate_sampled(
+                *ring.kernel_arrays, self.settings.step, substeps, np.array(ring.state, float),
+                rates[:substeps], accelerations[:substeps], shaker.beam_maps,
+                np.zeros(substeps), shaker.beam, drive[: substeps + 1],
+                self.excitation.modal_force_per_volt, probes, draws[:, :1],
+                np.empty((1, len(probes) + 1)),
+            ),
+        )  # fmt: skip

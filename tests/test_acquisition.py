@@ -77,6 +77,37 @@ def test_on_virtual_time_the_pump_reads_only_as_far_as_it_is_asked():
     pump.stop()
 
 
+def test_on_virtual_time_the_pump_waits_while_its_throttle_says_a_subscriber_is_behind():
+    room = threading.Event()
+    asked: list[float] = []
+
+    def throttle(timeout):
+        asked.append(timeout)
+        return room.wait(timeout)
+
+    daq = CountingDAQ()
+    pump = Acquisition(daq, demand=lambda index: None, throttle=throttle)
+    pump.start()
+    pump.demand(50)
+    time.sleep(0.2)
+    assert daq.reads == 0 and len(asked) >= 2  # asked again after each timeout
+    room.set()
+    pump.wait_until(50)
+    pump.stop()
+    assert pump.next_index == 50 and daq.reads == 5
+
+
+def test_a_free_running_pump_never_asks_its_throttle():
+    def throttle(timeout):
+        raise AssertionError("a free-running pump asked its throttle")
+
+    pump = Acquisition(CountingDAQ(delay=0.001), throttle=throttle)
+    pump.start()
+    pump.wait_until(50)
+    pump.stop()
+    assert pump.failure is None and pump.next_index >= 50
+
+
 def test_collect_keeps_exactly_the_asked_samples():
     pump = Acquisition(CountingDAQ(), demand=lambda index: None)
     pump.start()

@@ -5,8 +5,10 @@ prints ``{"benchmarks": [{"name", "value", "unit", "baseline", "ratio"}, ...]}``
 are measured here, never asserted in tests (see manuals/performance.md).
 """
 
+import contextlib
+import os
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass
 
 
@@ -44,3 +46,37 @@ def best_time(function: Callable[[], object], *, repeat: int = 3) -> float:
         function()
         times.append(time.perf_counter() - start)
     return min(times)
+
+
+@contextlib.contextmanager
+def one_core() -> Iterator[None]:
+    """Pin every thread of this process to one core (where the platform can), then restore.
+
+    Pinning the calling thread alone leaves the threads started before it (OpenBLAS's pool
+    among them) free to spin on the measured core: that halved the world's figures in about
+    one process in three here.
+    """
+    pin = getattr(os, "sched_setaffinity", None)
+    if pin is None:
+        yield
+        return
+    core = {min(os.sched_getaffinity(0))}
+    saved = {}
+    for thread in _thread_ids():
+        with contextlib.suppress(OSError):  # the thread ended meanwhile
+            saved[thread] = os.sched_getaffinity(thread)
+            pin(thread, core)
+    try:
+        yield
+    finally:
+        for thread, cores in saved.items():
+            with contextlib.suppress(OSError):
+                pin(thread, cores)
+
+
+def _thread_ids() -> list[int]:
+    """This process's thread ids (Linux), or [0]: the calling thread."""
+    try:
+        return [int(name) for name in os.listdir("/proc/self/task")]
+    except OSError:
+        return [0]

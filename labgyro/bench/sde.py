@@ -22,13 +22,12 @@ cores, compiled and numpy.
 
 import contextlib
 import math
-import os
 import time
 from collections.abc import Callable, Iterator
 
 import numpy as np
 
-from labgyro.bench import BenchmarkResult, best_time, peers
+from labgyro.bench import BenchmarkResult, best_time, one_core, peers
 from labgyro.bench.thesis_port import thesis_loop, vectorised_thesis_loop
 from labgyro.ring import preset, ring_constants
 from labgyro.stochastic import BrownianMotion, RingSDE, simulate
@@ -328,15 +327,6 @@ def _stability_map() -> list[BenchmarkResult]:
 
 @contextlib.contextmanager
 def _one_core() -> Iterator[None]:
-    """Pin the process to one core (where the platform can) and the kernels to one thread."""
-    pin = getattr(os, "sched_setaffinity", None)
-    with threads(1):
-        if pin is None:
-            yield
-            return
-        before = os.sched_getaffinity(0)
-        pin(0, {min(before)})
-        try:
-            yield
-        finally:
-            pin(0, before)
+    """Every thread of the process on one core (where the platform can), the kernels on one."""
+    with threads(1), one_core():
+        yield

@@ -3,16 +3,20 @@
 World seconds simulated per wall second (target 100, ideally 1000) for the default ring
 (h = 0.5 ms) with a third probe, a 10.4 Hz drive and the table jogging at 2 rad/s: in
 long advances and through the simulated DAQ in 100-sample blocks, each with the shaker
-off and with its white noise on (every step has its own matrices then). The process is held
-to one core (``os.sched_setaffinity``, where the system has it) while measuring.
+off and with its white noise on (every step has its own matrices then). Every thread of
+the process is held to one core (``os.sched_setaffinity``, where the system has it) while
+measuring, after the world's compiled kernels are in use (numba compiles them in the
+background at first), in ROUNDS rounds that take the cases in turn, the best of each
+counting.
 """
 
-import contextlib
+import importlib.util
 import math
-import os
-from collections.abc import Callable, Iterator
+import time
+from collections.abc import Callable
 
-from labgyro.bench import BenchmarkResult, best_time
+from labgyro.bench import BenchmarkResult, best_time, one_core
+from labgyro.stochastic import forced
 from sim_backends.config import ProbeSettings, RigSettings
 from sim_backends.daq_sim import SimulatedDAQ
 from sim_backends.world import World
@@ -20,6 +24,11 @@ from sim_backends.world import World
 TARGET = 100.0  # world s per wall s
 DURATION = 20.0  # world s per measurement
 BLOCK = 100  # samples per DAQ block
+#: Rounds that take the cases in turn; the best of each counts (the machine's speed drifts).
+ROUNDS = 5
+#: Wait after building a world, s: OpenBLAS's idle threads spin about 0.1 s after the BLAS
+#: calls of its construction (scipy's expm), on the measured core once it is pinned.
+BLAS_SPIN = 0.3
 
 
 def three_probe_world(*, shaking: bool) -> World:
@@ -48,19 +57,37 @@ def run(progress: Callable[[str], None] | None = None) -> list[BenchmarkResult]:
         "DAQ blocks of 100 samples": (False, _read_blocks),
         "DAQ blocks of 100 samples, shaker noise on": (True, _read_blocks),
     }
+    _warm_up(say)
+    fastest = dict.fromkeys(cases, math.inf)
+    with one_core():
+        for round_ in range(1, ROUNDS + 1):
+            for label, (shaking, work) in cases.items():
+                say(f"round {round_} of {ROUNDS}: {label}")
+                world = three_probe_world(shaking=shaking)
+                time.sleep(BLAS_SPIN)
+                seconds = best_time(lambda world=world, work=work: work(world), repeat=2)
+                fastest[label] = min(fastest[label], seconds)
     results = []
-    with _one_core():
-        for label, (shaking, work) in cases.items():
-            name = f"world real-time factor, 3 probes at 1 kHz, {label}"
-            say(name)
-            world = three_probe_world(shaking=shaking)
-            factor = DURATION / best_time(lambda world=world, work=work: work(world))
-            results.append(
-                BenchmarkResult(
-                    name, factor, "x real time", TARGET, factor / TARGET, against="the 100x target"
-                )
+    for label, seconds in fastest.items():
+        factor = DURATION / seconds
+        name = f"world real-time factor, 3 probes at 1 kHz, {label}"
+        results.append(
+            BenchmarkResult(
+                name, factor, "x real time", TARGET, factor / TARGET, against="the 100x target"
             )
+        )
     return results
+
+
+def _warm_up(say: Callable[[str], None], timeout: float = 300.0) -> None:
+    """Step a shaken world until the world's compiled kernels are in use (none without numba)."""
+    if importlib.util.find_spec("numba") is None:
+        return
+    say("compiling the world's kernels (numba; cached after the first time)")
+    world, deadline = three_probe_world(shaking=True), time.monotonic() + timeout
+    kernels = ("propagate_sampled", "held_input_midpoints")
+    while not forced.kernels_ready(*kernels) and time.monotonic() < deadline:
+        _read_blocks(world)
 
 
 def _read_blocks(world: World) -> None:
@@ -69,16 +96,3 @@ def _read_blocks(world: World) -> None:
     for _ in range(round(DURATION * daq.rate / BLOCK)):
         daq.read_block()
     daq.stop()
-
-
-@contextlib.contextmanager
-def _one_core() -> Iterator[None]:
-    if not hasattr(os, "sched_setaffinity"):
-        yield
-        return
-    cores = os.sched_getaffinity(0)
-    os.sched_setaffinity(0, {min(cores)})
-    try:
-        yield
-    finally:
-        os.sched_setaffinity(0, cores)

@@ -24,7 +24,8 @@ constant rate reuses cached matrices. Where the rate changes every step (the sha
 and numba is installed, :mod:`labgyro.stochastic.forced_kernels` computes the same step
 matrices one step at a time in compiled code and applies them in order, once the process
 has taken COMPILE_AFTER_STEPS such steps (short ramps stay in numpy: numba's start-up
-would cost more than they do). The errors are
+would cost more than they do); the simulated world's block of steps and probe samples
+has its own kernel there, on the same step. The errors are
 those of the holds: O((w h)^2) from the force (about (w h)^2 / 12 in amplitude for a
 sine of w rad/s) and O(h^2) from the midpoint rate; there is no noise term (the rig's
 randomness enters through the rate samples and the probes).
@@ -120,10 +121,11 @@ def linear_recurrence(matrices: np.ndarray, inputs: np.ndarray, initial: np.ndar
     return states
 
 
-#: Changing-rate steps taken in numpy before the compiled ones pay for numba's start-up
-#: (about a second); 20000 steps of 0.5 ms take about 0.2 s in numpy.
+#: Steps taken in numpy (changing-rate ring steps and the simulated world's steps) before
+#: the compiled ones pay for numba's start-up (about a second); 20000 steps of 0.5 ms take
+#: about 0.2 s in numpy.
 COMPILE_AFTER_STEPS = 20_000
-_varying_steps = 0
+_steps_seen = 0
 
 
 @functools.cache
@@ -142,18 +144,24 @@ _warming: set[str] = set()
 _warm_lock = threading.Lock()
 
 
-def _compiled_after_warm_up(steps: int, name: str, sample: Callable[[Any], Any]):
-    """The compiled steps once this process has taken COMPILE_AFTER_STEPS changing-rate
-    steps and kernel ``name`` is compiled; None meanwhile (numpy takes the step).
+def kernels_ready(*names: str) -> bool:
+    """Whether numba is installed and each named kernel has been compiled for use."""
+    return _compiled_steps() is not None and all(name in _warm for name in names)
+
+
+def compiled_after_warm_up(steps: int, name: str, sample: Callable[[Any], Any]):
+    """The compiled kernels once this process has taken COMPILE_AFTER_STEPS steps (counted
+    by the callers, ``steps`` now) and kernel ``name`` is compiled; None meanwhile (numpy
+    takes the step).
 
     Compiling takes seconds, and the world steps under the served rig's lock, where a
     driver's reply or a DAQ block would wait for it: so the first call past the threshold
     compiles in a background thread, by running ``sample(kernels)`` (the kernel on a few
     steps of the same arrays, so of the same types), and numpy goes on until it is done.
     """
-    global _varying_steps
-    _varying_steps += steps
-    if _varying_steps <= COMPILE_AFTER_STEPS or (kernels := _compiled_steps()) is None:
+    global _steps_seen
+    _steps_seen += steps
+    if _steps_seen <= COMPILE_AFTER_STEPS or (kernels := _compiled_steps()) is None:
         return None
     if name in _warm:
         return kernels
@@ -184,7 +192,7 @@ def held_input_midpoints(
     and half-step (Q, q) maps of x' = F x + g u with u = ``drive`` (T,) held over each step.
     """
     drive = np.ascontiguousarray(drive, dtype=float)
-    kernel = _compiled_after_warm_up(
+    kernel = compiled_after_warm_up(
         drive.size,
         "held_input_midpoints",
         lambda k: k.held_input_midpoints(
@@ -282,14 +290,19 @@ class ForcedRing:
         self, state: np.ndarray, rates: np.ndarray, derivatives: np.ndarray, forces: np.ndarray
     ):
         """The compiled kernels for these changing-rate steps, or None (see the warm-up)."""
-        parts, inputs, scale = self._drift_parts(), self.input_matrix, self._scale()
-        return _compiled_after_warm_up(
+        parts, inputs, scale = self.kernel_arrays()
+        return compiled_after_warm_up(
             rates.size,
             "propagate_varying",
             lambda k: k.propagate_varying(
                 parts, inputs, scale, self.step, state, rates[:2], derivatives[:2], forces[:3]
             ),
         )
+
+    def kernel_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """What the compiled kernels take with ``step``: A0 .. A3 (:meth:`_drift_parts`, (4, 4,
+        4)), B (4, 2) and the balancing scale (4,)."""
+        return self._drift_parts(), self.input_matrix, self._scale()
 
     def _drift_parts(self) -> np.ndarray:
         """A0 .. A3 with A(r, r') = A0 + r A1 + r^2 A2 + r' A3 (A is a quadratic in r)."""
@@ -328,10 +341,10 @@ class ForcedRing:
         if rates.size and (rates == rates[0]).all() and (derivatives == derivatives[0]).all():
             phi, gamma0, gamma1 = self._constant_matrices(float(rates[0]), float(derivatives[0]))
         elif (kernel := self._compiled_varying(state, rates, derivatives, forces)) is not None:
+            parts, inputs, scale = self.kernel_arrays()
             return kernel.propagate_varying(
-                self._drift_parts(), self.input_matrix, self._scale(), self.step, state, rates,
-                derivatives, forces,
-            )  # fmt: skip
+                parts, inputs, scale, self.step, state, rates, derivatives, forces
+            )
         else:
             phi, gamma0, gamma1 = self.step_matrices(rates, derivatives)
         start, slope = forces[:-1, :, None], np.diff(forces, axis=0)[:, :, None] / self.step

@@ -24,6 +24,7 @@ compiled without fast-math, so a vectorised lane and the scalar remainder round 
 """
 
 import math
+import types
 
 import numba
 import numpy as np
@@ -175,15 +176,81 @@ def standard_normals(states, count):
     return out
 
 
+#: numpy's SeedSequence constants (its hash of the entropy pool and its output).
+_INIT_A, _MULT_A, _INIT_B, _MULT_B = 0x43B0D7E5, 0x931E8875, 0x8B51F9DD, 0x58F38DED
+_MIX_MULT_L, _MIX_MULT_R, _XSHIFT, _POOL = 0xCA01F9DD, 0x4973F715, 16, 4
+_WORD = 0xFFFFFFFF
+
+
 def seed_states(seed: int, first_path: int, paths: int) -> np.ndarray:
-    """xoshiro256++ states (paths, 4) of paths ``first_path`` on: SeedSequence(seed)'s children."""
-    states = np.empty((paths, 4), dtype=np.uint64)
-    for row, index in enumerate(range(first_path, first_path + paths)):
-        child = np.random.SeedSequence(seed, spawn_key=(index,))
-        states[row] = child.generate_state(4, np.uint64)
-        if not states[row].any():  # the one state xoshiro cannot leave
-            states[row, 0] = 1
+    """xoshiro256++ states (paths, 4) of paths ``first_path`` on: SeedSequence(seed)'s children.
+
+    Path i's state is ``SeedSequence(seed, spawn_key=(i,)).generate_state(4, uint64)``,
+    computed for all paths at once (SeedSequence's hash, vectorised over the spawn keys:
+    one child at a time costs 20 us, 0.18 s for 8192 paths). Path indices at or above
+    2^32, and a negative seed (which it refuses), take numpy's SeedSequence itself.
+    """
+    if seed < 0 or first_path + paths > 2**32:
+        return np.vstack(
+            [_seed_state(seed, index) for index in range(first_path, first_path + paths)]
+        ).reshape(paths, 4)
+    entropy = [np.full(paths, word, np.uint32) for word in _seed_words(seed)]
+    entropy += [np.zeros(paths, np.uint32)] * max(0, _POOL - len(entropy))  # padded: a key follows
+    entropy.append(np.arange(first_path, first_path + paths, dtype=np.uint32))
+    pool = _mixed_pool(entropy)
+    words, constant = [], _INIT_B
+    for index in range(8):  # 4 uint64 = 8 uint32, taken cyclically from the pool
+        value = pool[index % _POOL] ^ np.uint32(constant)
+        constant = constant * _MULT_B & _WORD
+        value = value * np.uint32(constant)
+        words.append(value ^ (value >> _XSHIFT))
+    low, high = (np.stack(words[part::2], axis=1).astype(np.uint64) for part in (0, 1))
+    states = low | (high << np.uint64(32))
+    states[~states.any(axis=1), 0] = 1  # the one state xoshiro cannot leave
     return states
+
+
+def _seed_state(seed: int, index: int) -> np.ndarray:
+    state = np.random.SeedSequence(seed, spawn_key=(index,)).generate_state(4, np.uint64)
+    if not state.any():
+        state[0] = 1
+    return state
+
+
+def _seed_words(seed: int) -> list[int]:
+    """A non-negative int as SeedSequence takes it: 32-bit words, least significant first."""
+    words = [seed & _WORD]
+    seed >>= 32
+    while seed:
+        words.append(seed & _WORD)
+        seed >>= 32
+    return words
+
+
+def _mixed_pool(entropy: list[np.ndarray]) -> list[np.ndarray]:
+    """SeedSequence's pool of four words from its entropy words, each an array over paths."""
+    constant = _INIT_A
+
+    def hashed(value):
+        nonlocal constant
+        value = value ^ np.uint32(constant)
+        constant = constant * _MULT_A & _WORD
+        value = value * np.uint32(constant)
+        return value ^ (value >> _XSHIFT)
+
+    def mixed(x, y):
+        value = x * np.uint32(_MIX_MULT_L) - y * np.uint32(_MIX_MULT_R)
+        return value ^ (value >> _XSHIFT)
+
+    pool = [hashed(entropy[i]) for i in range(_POOL)]
+    for source in range(_POOL):
+        for target in range(_POOL):
+            if source != target:
+                pool[target] = mixed(pool[target], hashed(pool[source]))
+    for source in range(_POOL, len(entropy)):
+        for target in range(_POOL):
+            pool[target] = mixed(pool[target], hashed(entropy[source]))
+    return pool
 
 
 # ---------------------------------------------------------------------------------------
@@ -456,5 +523,22 @@ def _advance(
             )  # fmt: skip
 
 
-_advance_parallel = numba.njit(parallel=True, cache=True, error_model="numpy")(_advance)
-_advance_serial = numba.njit(cache=True, error_model="numpy")(_advance)
+def _named(function, name):
+    """A copy of ``function`` called ``name``.
+
+    numba's cache files a function under its module, name and first line, not its flags:
+    the serial and parallel compilations of one function would share one entry, and the
+    parallel one, loaded from the serial one's, ran on one thread.
+    """
+    copy = types.FunctionType(
+        function.__code__, function.__globals__, name, function.__defaults__,
+        function.__closure__,
+    )  # fmt: skip
+    copy.__qualname__ = name
+    return copy
+
+
+_advance_parallel = numba.njit(parallel=True, cache=True, error_model="numpy")(
+    _named(_advance, "_advance_parallel")
+)
+_advance_serial = numba.njit(cache=True, error_model="numpy")(_named(_advance, "_advance_serial"))

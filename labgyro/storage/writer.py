@@ -246,6 +246,18 @@ class RunWriter:
         """Queue a ``drivers.transport.Exchange``: usable as a transport's ``on_exchange``."""
         self.log_event(Event.from_exchange(exchange))
 
+    def wait_for_room(self, nbytes: int, timeout: float) -> bool:
+        """Wait up to ``timeout`` s until at most ``nbytes`` of samples wait for the disk.
+
+        True once they do, or once writing has failed (the next block raises that). A
+        producer on virtual time, which nothing hurries, waits here instead of passing
+        the memory budget.
+        """
+        with self._progress:
+            return self._progress.wait_for(
+                lambda: self._waiting_bytes <= nbytes or self._failure is not None, timeout
+            )
+
     @property
     def flushed_samples(self) -> int:
         """Samples per channel written and flushed to the file so far."""

@@ -1,7 +1,8 @@
 """A stalled reader overflows the simulated DAQmx buffer; a slow disk runs out of budget.
 
 Either way the run ends ``failed`` naming the cause and the remedy, the run file keeps
-every sample acquired before it, and the rig is left safe.
+every sample acquired before it, and the rig is left safe. On virtual time a slow disk
+is waited for instead.
 """
 
 import dataclasses
@@ -55,18 +56,31 @@ def test_a_stalled_reader_overflows_the_buffer_and_the_ni_driver_names_the_remed
     assert 20 * 100 <= outcome.acquisition.samples <= 23 * 100
 
 
+def _slow_disk(monkeypatch, seconds_per_block: float) -> list[int]:
+    """Every block write takes ``seconds_per_block`` more; the bytes waiting, at each block."""
+    monkeypatch.setattr(protocols.base, "WRITER_MEMORY_BUDGET", 64 << 10)
+    write, reserve = RunWriter._write_block, RunWriter._reserve_memory
+    waiting: list[int] = []
+
+    def slow_disk(self, data):
+        time.sleep(seconds_per_block)
+        write(self, data)
+
+    def counted(self, nbytes):
+        reserve(self, nbytes)
+        waiting.append(self._waiting_bytes)
+
+    monkeypatch.setattr(RunWriter, "_write_block", slow_disk)
+    monkeypatch.setattr(RunWriter, "_reserve_memory", counted)
+    return waiting
+
+
 def test_a_disk_slower_than_the_acquisition_fails_the_run_within_the_memory_budget(
     tmp_path, monkeypatch
 ):
-    monkeypatch.setattr(protocols.base, "WRITER_MEMORY_BUDGET", 64 << 10)
-    write = RunWriter._write_block
-
-    def slow_disk(self, data):
-        time.sleep(0.02)
-        write(self, data)
-
-    monkeypatch.setattr(RunWriter, "_write_block", slow_disk)
-    with build_rig(simulated_config()) as rig:
+    """In real time (here 20 x: a 100-sample block every 5 ms) the DAQ cannot wait."""
+    _slow_disk(monkeypatch, 0.02)
+    with build_rig(simulated_config(speed=20)) as rig:
         outcome = run_protocol(
             get_protocol("frequency-sweep"), rig, SHORT_SWEEP, directory=tmp_path
         )
@@ -75,6 +89,24 @@ def test_a_disk_slower_than_the_acquisition_fails_the_run_within_the_memory_budg
     assert "fell behind the acquisition" in outcome.reason
     assert "memory budget of 64.0 KiB" in outcome.reason
     assert _stored(outcome.run_file) == outcome.acquisition.samples > 0
+
+
+def test_on_virtual_time_the_acquisition_waits_for_a_slow_disk_and_keeps_every_sample(
+    tmp_path, monkeypatch
+):
+    """Nothing hurries a virtual-time rig: the pump reads on when half the budget is free."""
+    waiting = _slow_disk(monkeypatch, 0.005)
+    with build_rig(simulated_config()) as rig:
+        outcome = run_protocol(
+            get_protocol("frequency-sweep"), rig, SHORT_SWEEP, directory=tmp_path
+        )
+        assert_safe(rig)
+    assert outcome.status is RunStatus.COMPLETE, outcome.reason
+    block_bytes = 100 * 3 * 8  # 100 samples of the simulated rig's three channels
+    assert len(waiting) == outcome.acquisition.blocks > 100
+    assert max(waiting) <= (64 << 10) // 2 + block_bytes  # held at half the budget
+    assert max(waiting) >= (64 << 10) // 2  # and the disk was behind: the wait was needed
+    assert _stored(outcome.run_file) == outcome.acquisition.samples
 
 
 @pytest.mark.parametrize("where", ["data source", "rig DAQ"])

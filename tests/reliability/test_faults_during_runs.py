@@ -163,15 +163,26 @@ def test_an_abort_at_any_point_keeps_every_sample_and_the_rig_safe(
     control.on_block = on_block
     folder = tmp_path_factory.mktemp("abort")
     with build_rig(fault_config()) as rig:
+        released_at = []
+        open_horizon = rig.horizon.open
+
+        def release() -> None:
+            released_at.append(rig.world.sample_index)
+            open_horizon()
+
+        rig.horizon.open = release
         outcome = run_protocol(PROTOCOLS[name], rig, quick(name), directory=folder, control=control)
         safety = world_safety(rig)
         produced = rig.world.sample_index
     assert outcome.status is RunStatus.ABORTED, outcome.reason
     assert all(safety.values()), safety
-    # and the blocks read as the acquisition stopped: the released horizon lets the card
-    # run at its own pace (a block per POLL_S) until its reader has stopped, one block
-    # when the stop is prompt, two or three when the machine is slow to schedule it
-    assert seen["samples"] + 100 <= produced <= seen["samples"] + 300
+    # The NI driver's thread may read ahead of the pump up to the demanded sample (the
+    # pump waits for the run writer on virtual time); what the stop bounds is the world
+    # after it: the released horizon lets the card run at its own pace (a block per
+    # POLL_S) until its reader has stopped, one block when the stop is prompt, two or
+    # three when the machine is slow to schedule it.
+    assert seen["samples"] + 100 <= produced
+    assert produced - released_at[0] <= 300
     with RunReader(outcome.run_file) as reader:
         assert reader.status is RunStatus.ABORTED
         assert reader.reason.startswith("abort chosen by hypothesis")

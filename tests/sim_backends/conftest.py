@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+from labgyro.stochastic import forced
 from sim_backends.config import ProbeSettings, RigSettings, RingSettings
 from sim_backends.world import World
 
@@ -46,3 +47,19 @@ def steady_amplitudes():
 def world() -> World:
     """The default simulated rig."""
     return World()
+
+
+#: Every compiled kernel the world and its ring use.
+WORLD_KERNELS = {"propagate_varying", "held_input_midpoints", "propagate_sampled"}
+
+
+@pytest.fixture(params=["numpy steps", "compiled steps"])
+def world_steps(request, monkeypatch):
+    """Run a test on the world's numpy steps (as without numba), then on its compiled ones."""
+    if request.param == "compiled steps":
+        pytest.importorskip("numba")
+        monkeypatch.setattr(forced, "COMPILE_AFTER_STEPS", -1)
+        monkeypatch.setattr(forced, "_warm", set(WORLD_KERNELS))
+    else:
+        monkeypatch.setattr(forced, "compiled_after_warm_up", lambda *arguments: None)
+    return request.param

@@ -38,7 +38,9 @@ def shaken_inputs(steps=3000, seed=0):
 @pytest.fixture(autouse=True)
 def compiled_from_the_first_step(monkeypatch):
     monkeypatch.setattr(forced, "COMPILE_AFTER_STEPS", -1)
-    monkeypatch.setattr(forced, "_warm", {"propagate_varying", "held_input_midpoints"})
+    monkeypatch.setattr(
+        forced, "_warm", {"propagate_varying", "held_input_midpoints", "propagate_sampled"}
+    )
 
 
 def test_past_the_threshold_the_kernel_compiles_in_the_background_and_numpy_steps_meanwhile(
@@ -58,14 +60,28 @@ def test_past_the_threshold_the_kernel_compiles_in_the_background_and_numpy_step
     assert ring._compiled_varying(start, rates, derivatives, forces) is forced._compiled_steps()
 
 
-def test_compiled_varying_rate_steps_equal_the_numpy_exact_steps(ring, monkeypatch):
-    rates, derivatives, forces = shaken_inputs()
+@pytest.mark.parametrize(
+    ("step", "seed", "tolerance"),
+    [(5e-4, 0, 1e-12), (0.02, 4, 1e-11)],
+    ids=["0.5 ms: the series alone", "20 ms: the series at h / 2^s, doubled"],
+)
+def test_compiled_varying_rate_steps_equal_the_numpy_exact_steps(
+    ring, monkeypatch, step, seed, tolerance
+):
+    import dataclasses
+
+    ring = dataclasses.replace(ring, step=step)
+    rates, derivatives, forces = shaken_inputs(steps=3000 if step < 1e-3 else 400, seed=seed)
+    *_, scale = ring.kernel_arrays()
+    balanced = scale[:, None] * ring.drift(rates[:1], derivatives[:1])[0] / scale * step
+    doubled = np.abs(balanced).sum(axis=0).max() > 0.25
+    assert doubled == (step > 1e-3)  # each case takes the branch it is named for
     start = np.array([1e-5, 1e-3, 2e-6, -1e-4])
     compiled = ring.propagate(start, rates, forces, derivatives)
-    monkeypatch.setattr(forced, "_compiled_after_warm_up", lambda *arguments: None)
+    monkeypatch.setattr(forced, "compiled_after_warm_up", lambda *arguments: None)
     fallback = ring.propagate(start, rates, forces, derivatives)
     scale = np.max(np.abs(fallback), axis=0)
-    np.testing.assert_allclose(compiled / scale, fallback / scale, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(compiled / scale, fallback / scale, rtol=0, atol=tolerance)
 
 
 def test_one_compiled_step_is_the_exponential_of_the_augmented_matrix(ring):
@@ -77,8 +93,10 @@ def test_one_compiled_step_is_the_exponential_of_the_augmented_matrix(ring):
     blocks = expm(z)
     forces = np.array([[0.3e-3, -0.1e-3], [0.5e-3, 0.2e-3]])
     start = np.array([1e-5, 1e-3, 2e-6, -1e-4])
-    expected = blocks[:4, :4] @ start + blocks[:4, 4:6] @ forces[0] + blocks[:4, 6:8] @ (
-        forces[1] - forces[0]
+    expected = (
+        blocks[:4, :4] @ start
+        + blocks[:4, 4:6] @ forces[0]
+        + blocks[:4, 6:8] @ (forces[1] - forces[0])
     )
     # a second step at another rate forces the varying-rate path
     got = ring.propagate(start, np.array([rate, rate + 1e-3]), np.vstack([forces, forces[1:]]),
@@ -92,7 +110,7 @@ def test_the_shakers_compiled_held_input_steps_equal_the_numpy_ones(monkeypatch)
     step_input, half_input = rng.standard_normal(2), rng.standard_normal(2)
     drive, start = rng.standard_normal(500), rng.standard_normal(2)
     middle, end = forced.held_input_midpoints(step, step_input, half, half_input, drive, start)
-    monkeypatch.setattr(forced, "_compiled_after_warm_up", lambda *arguments: None)
+    monkeypatch.setattr(forced, "compiled_after_warm_up", lambda *arguments: None)
     expected_middle, expected_end = forced.held_input_midpoints(
         step, step_input, half, half_input, drive, start
     )
@@ -102,3 +120,61 @@ def test_the_shakers_compiled_held_input_steps_equal_the_numpy_ones(monkeypatch)
     for k in range(3):
         np.testing.assert_allclose(middle[k], half @ x + half_input * drive[k], rtol=1e-14)
         x = step @ x + step_input * drive[k]
+
+
+def scripted_world(seed=11):
+    """Three noisy, non-linear probes, a point mass, a ramp, a sweep and the shaker's modes."""
+    from sim_backends.config import ProbeSettings, RingSettings
+    from sim_backends.world import SweepKind, World
+
+    probes = (
+        ProbeSettings("antinode", 0.0, nonlinearity=40.0, offset=0.02),
+        ProbeSettings("node", math.pi / 4),
+        ProbeSettings("between", math.pi / 8, nonlinearity=-25.0, offset=-0.01),
+    )
+    ring = RingSettings(point_mass_fraction=0.02, point_mass_angle=0.4, damping_ratio=0.02)
+    world = World(RigSettings(probes=probes, ring=ring, seed=seed))
+    steps = [
+        lambda: (world.generator.sine(10.4, 1.0), world.table.servo_on()),
+        lambda: world.table.jog(1.5),  # a ramp inside the next blocks
+        lambda: world.shaker.white_noise(0.5),
+        lambda: world.generator.set_sweep(SweepKind.LINEAR, 9.0, 12.0, 0.1, continuous=True),
+        lambda: world.shaker.sine(30.0, 0.3),
+        lambda: (world.shaker.off(), world.table.stop()),  # the beam rings down
+    ]
+    return world, steps
+
+
+def run_script(world, steps):
+    blocks = []
+    for command in steps:
+        command()
+        for count in (100, 37, 1, 5000):  # 5000 spans two chunks
+            blocks.append(world.advance_samples(count).volts)
+    return np.vstack(blocks), world.ring.state
+
+
+def test_the_worlds_compiled_blocks_are_its_numpy_blocks(monkeypatch):
+    """Same seed, same commands: the probes' volts and the ring agree to 1e-12 of their range."""
+
+    def numpy_steps_refused(*arguments, **keywords):
+        raise AssertionError("the compiled world stepped the ring in numpy")
+
+    with monkeypatch.context() as inside:
+        inside.setattr(forced.ForcedRing, "propagate", numpy_steps_refused)
+        compiled, compiled_state = run_script(*scripted_world())
+    monkeypatch.setattr(forced, "compiled_after_warm_up", lambda *arguments: None)
+    expected, expected_state = run_script(*scripted_world())
+    assert compiled.shape == expected.shape == (6 * 5138, 4)
+    assert np.ptp(expected[:, 1]) > 10.0 * 0.001  # the node moves: rotation and the mass
+    scale = np.ptp(expected, axis=0)
+    np.testing.assert_allclose(compiled / scale, expected / scale, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(compiled_state, expected_state, rtol=1e-10)
+
+
+def test_the_compiled_world_repeats_itself_from_a_seed_and_not_from_another():
+    first, _ = run_script(*scripted_world(seed=5))
+    again, _ = run_script(*scripted_world(seed=5))
+    other, _ = run_script(*scripted_world(seed=6))
+    np.testing.assert_array_equal(first, again)
+    assert not np.allclose(first[:, :3], other[:, :3])

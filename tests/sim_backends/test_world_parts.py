@@ -18,6 +18,8 @@ from sim_backends.world import RealTimeClock, SweepKind, World
 
 ACCELERATION = 2.0
 
+pytestmark = pytest.mark.usefixtures("world_steps")
+
 
 def table_world():
     world = World(RigSettings(table=TableSettings(acceleration=ACCELERATION, profile_velocity=1.5)))

@@ -10,6 +10,8 @@ from sim_backends.world import World
 
 HZ = 1.0 / (2.0 * math.pi)
 
+pytestmark = pytest.mark.usefixtures("world_steps")
+
 
 def drive_volts_per_modal_force(world):
     """Probe volts per unit receptance: 1 Vpp gives 0.5 sin(w t) V = Re(-0.5j exp(j w t))."""

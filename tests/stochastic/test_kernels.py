@@ -1,6 +1,7 @@
 """Compiled kernels: their generator, reproducibility, the numpy fallback, and the moment oracle."""
 
 import importlib
+import os
 import sys
 
 import numpy as np
@@ -58,6 +59,48 @@ def test_the_polynomial_sine_and_cosine_match_the_math_library():
     ulps = 4e-16 * np.maximum(1.0, np.abs(angles) / 50)  # the reduction's error grows with |x|
     assert np.all(np.abs(sines - np.sin(angles)) <= ulps)
     assert np.all(np.abs(cosines - np.cos(angles)) <= ulps)
+
+
+@pytest.mark.parametrize("seed", [0, 7, 2**32 - 1, 2**32, 2**40 + 5, 2**130 + 12345])
+@pytest.mark.parametrize("first", [0, 123_456, 2**32 - 3])
+def test_the_seed_states_are_numpys_seed_sequence_children(seed, first):
+    """All paths at once, the same words as SeedSequence(seed, spawn_key=(i,)) one by one."""
+    got = kernels.seed_states(seed, first, 40)
+    for row, index in enumerate(range(first, first + 40)):
+        child = np.random.SeedSequence(seed, spawn_key=(index,))
+        np.testing.assert_array_equal(got[row], child.generate_state(4, np.uint64))
+
+
+def test_a_negative_seed_is_refused_as_numpy_refuses_it():
+    with pytest.raises(ValueError, match="negative"):
+        kernels.seed_states(-1, 0, 4)
+
+
+def _cpu_ticks_by_thread() -> dict[str, int]:
+    """User + system clock ticks of each thread of this process (Linux /proc)."""
+    ticks = {}
+    for thread in os.listdir("/proc/self/task"):
+        with open(f"/proc/self/task/{thread}/stat") as stat:
+            fields = stat.read().rsplit(")", 1)[1].split()
+        ticks[thread] = int(fields[11]) + int(fields[12])
+    return ticks
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self/task"), reason="needs Linux's /proc")
+def test_on_two_threads_the_parallel_kernel_works_on_both():
+    """Its own compilation, not the serial kernel's cache entry (which ran on one thread)."""
+    import numba
+
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("numba has one thread here")
+    run(paths=8 * kernels.TILE_PATHS, steps=200)  # compiled or loaded before counting
+    with threads(2):
+        run(paths=8 * kernels.TILE_PATHS, steps=200)
+        before = _cpu_ticks_by_thread()
+        run(paths=8 * kernels.TILE_PATHS, steps=40_000, duration=3.0)  # about 0.5 s a core
+        after = _cpu_ticks_by_thread()
+    worked = [thread for thread in after if after[thread] - before.get(thread, 0) >= 5]
+    assert len(worked) >= 2, (before, after)
 
 
 @pytest.mark.parametrize("scheme", SCHEMES)
