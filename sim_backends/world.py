@@ -533,8 +533,10 @@ class Shaker:
             settings.coupling_gain * wb * wb,
         ]
         full, half = expm(system * step), expm(system * 0.5 * step)
-        self._step_matrix, self._step_input = full[:2, :2], full[:2, 2]
-        self._half_matrix, self._half_input = half[:2, :2], half[:2, 2]
+        maps = full[:2, :2], full[:2, 2], half[:2, :2], half[:2, 2]
+        self._step_matrix, self._step_input, self._half_matrix, self._half_input = (
+            forced.kernel_array(part) for part in maps
+        )
         self._beam = np.zeros(2)
 
     def off(self) -> None:
@@ -912,12 +914,16 @@ class World:
             volts = np.empty((samples, probes + 1))
             beam_drive, beam = shaker.drive(start, samples), shaker.beam
             ring.state = np.array(ring.state, dtype=float)
+            beam_drive = _NO_DRIVE if beam_drive is None else beam_drive
+            rates, accelerations, beam_drive, drive, draws = map(
+                forced.kernel_array, (rates, accelerations, beam_drive, drive, draws)
+            )
             kernel.propagate_sampled(
                 *ring.kernel_arrays, step, substeps, ring.state, rates, accelerations,
-                shaker.beam_maps, _NO_DRIVE if beam_drive is None else beam_drive, beam, drive,
-                self.excitation.modal_force_per_volt, self.probes.coefficients, draws, volts,
+                shaker.beam_maps, beam_drive, beam, drive, self.excitation.modal_force_per_volt,
+                self.probes.coefficients, draws, volts,
             )  # fmt: skip
-            if beam_drive is not None:
+            if beam_drive.size:
                 shaker.settle(beam)
         else:
             fluctuation, derivative = shaker.fluctuation(start, samples)
@@ -941,9 +947,9 @@ class World:
             "propagate_sampled",
             lambda k: k.propagate_sampled(
                 *ring.kernel_arrays, self.settings.step, substeps, np.array(ring.state, float),
-                rates[:substeps], accelerations[:substeps], shaker.beam_maps,
-                np.zeros(substeps), shaker.beam, drive[: substeps + 1],
-                self.excitation.modal_force_per_volt, probes, draws[:, :1],
-                np.empty((1, len(probes) + 1)),
+                *map(forced.kernel_array, (rates[:substeps], accelerations[:substeps])),
+                shaker.beam_maps, np.zeros(substeps), shaker.beam,
+                forced.kernel_array(drive[: substeps + 1]), self.excitation.modal_force_per_volt,
+                probes, forced.kernel_array(draws[:, :1]), np.empty((1, len(probes) + 1)),
             ),
         )  # fmt: skip

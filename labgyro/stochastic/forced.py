@@ -144,6 +144,16 @@ _warming: set[str] = set()
 _warm_lock = threading.Lock()
 
 
+def kernel_array(values: np.ndarray) -> np.ndarray:
+    """``values`` as the compiled kernels take them: C-contiguous float64.
+
+    numba compiles a kernel once per layout of its arrays, and a layout the warm-up did not
+    see is compiled on the caller's thread, holding numba's compiler lock for seconds on a
+    machine without the cache (a DAQ read waiting on it times out).
+    """
+    return np.ascontiguousarray(values, dtype=float)
+
+
 def kernels_ready(*names: str) -> bool:
     """Whether numba is installed and each named kernel has been compiled for use."""
     return _compiled_steps() is not None and all(name in _warm for name in names)
@@ -295,7 +305,11 @@ class ForcedRing:
             rates.size,
             "propagate_varying",
             lambda k: k.propagate_varying(
-                parts, inputs, scale, self.step, state, rates[:2], derivatives[:2], forces[:3]
+                parts,
+                inputs,
+                scale,
+                self.step,
+                *map(kernel_array, (state, rates[:2], derivatives[:2], forces[:3])),
             ),
         )
 
@@ -343,8 +357,9 @@ class ForcedRing:
         elif (kernel := self._compiled_varying(state, rates, derivatives, forces)) is not None:
             parts, inputs, scale = self.kernel_arrays()
             return kernel.propagate_varying(
-                parts, inputs, scale, self.step, state, rates, derivatives, forces
-            )
+                parts, inputs, scale, self.step,
+                *map(kernel_array, (state, rates, derivatives, forces)),
+            )  # fmt: skip
         else:
             phi, gamma0, gamma1 = self.step_matrices(rates, derivatives)
         start, slope = forces[:-1, :, None], np.diff(forces, axis=0)[:, :, None] / self.step

@@ -178,3 +178,24 @@ def test_the_compiled_world_repeats_itself_from_a_seed_and_not_from_another():
     other, _ = run_script(*scripted_world(seed=6))
     np.testing.assert_array_equal(first, again)
     assert not np.allclose(first[:, :3], other[:, :3])
+
+
+def test_the_world_hands_its_kernel_c_contiguous_arrays_only():
+    """Ramps give strided rates; a new layout would compile on the DAQ's thread, for seconds."""
+    from numba.core import types
+
+    from labgyro.stochastic import forced_kernels
+
+    run_script(*scripted_world())  # a jog's ramp, the shaker's modes, blocks of every length
+
+    def arrays(kinds):
+        for kind in kinds:
+            if isinstance(kind, types.BaseTuple):
+                yield from arrays(kind.types)
+            elif isinstance(kind, types.Array):
+                yield kind
+
+    signatures = forced_kernels.propagate_sampled.signatures
+    assert signatures
+    layouts = {kind.layout for signature in signatures for kind in arrays(signature)}
+    assert layouts == {"C"}, signatures
