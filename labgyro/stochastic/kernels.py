@@ -118,8 +118,8 @@ _ONE_BITS = np.uint64(0x3FF0000000000000)
 
 
 @numba.njit(error_model="numpy")
-def _draw_tile(states, j0, m, count):
-    """Standard normals (count, m) of paths j0 .. j0 + m - 1, advancing their states.
+def _draw_tile(states, j0, m, count, z):
+    """Standard normals into ``z`` (count, m) of paths j0 .. j0 + m - 1, advancing their states.
 
     Step by step, all paths of the tile at once: the generator and the first try of the
     ziggurat (98.8 % accepted) in loops over the paths that the compiler vectorises, then
@@ -127,7 +127,6 @@ def _draw_tile(states, j0, m, count):
     mantissa of a number in [1, 2).
     """
     s = np.ascontiguousarray(states[j0 : j0 + m].T)  # (4, m): one array, rows of lanes
-    z = np.empty((count, m))
     raw = np.empty(m, dtype=np.uint64)
     mantissas = np.empty(m, dtype=np.uint64)
     ones_to_twos = mantissas.view(np.float64)
@@ -159,7 +158,6 @@ def _draw_tile(states, j0, m, count):
                     us[jj], layer, s[0, jj], s[1, jj], s[2, jj], s[3, jj]
                 )
     states[j0 : j0 + m] = s.T
-    return z
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -172,7 +170,9 @@ def standard_normals(states, count):
     out = np.empty((count, paths))
     for j0 in range(0, paths, TILE_PATHS):
         m = min(paths, j0 + TILE_PATHS) - j0
-        out[:, j0 : j0 + m] = _draw_tile(states, j0, m, count)
+        z = np.empty((count, m))
+        _draw_tile(states, j0, m, count, z)
+        out[:, j0 : j0 + m] = z
     return out
 
 
@@ -508,15 +508,21 @@ def _advance(
     paths = x.shape[2]
     count = normals.shape[0]
     drawing = normals.shape[1] == 0
-    for tile in numba.prange((paths + TILE_PATHS - 1) // TILE_PATHS):
+    tiles = (paths + TILE_PATHS - 1) // TILE_PATHS
+    # One buffer for every tile's normals, taken before the threads start: allocating a
+    # block's normals (128 KiB) inside the loop made glibc map and unmap memory, and the
+    # page faults of two threads queued on the process's memory map (1.4x, not 2x).
+    buffers = np.empty((tiles, min(count, BLOCK_STEPS), TILE_PATHS))
+    for tile in numba.prange(tiles):
         j0 = tile * TILE_PATHS
         m = min(paths, j0 + TILE_PATHS) - j0
         for k0 in range(0, count, BLOCK_STEPS):
             steps = min(count, k0 + BLOCK_STEPS) - k0
+            z = buffers[tile, :steps, :m]
             if drawing:
-                z = _draw_tile(states, j0, m, steps)
+                _draw_tile(states, j0, m, steps, z)
             else:
-                z = np.ascontiguousarray(normals[k0 : k0 + steps, j0 : j0 + m])
+                z[:, :] = normals[k0 : k0 + steps, j0 : j0 + m]
             _tile(
                 stencils, k0, scheme, theta, x, z, j0, m, dt, first_step, stride, records,
                 record_from, watch, first_bad, w0, velocity_noise,
