@@ -41,7 +41,6 @@ from drivers.interfaces import (
     CommandRejected,
     InstrumentError,
     ProtocolError,
-    SafeStateError,
 )
 from drivers.replies import malformed, reply_text
 from drivers.transport import LineSettings, SerialInstrument
@@ -258,32 +257,24 @@ class Keysight33500(SerialInstrument):
         not mean the setting did not act, and the minimum amplitude matters most. The
         load setting changes no voltage, only what the amplitude's number means.
         """
-        failures: list[tuple[str, InstrumentError]] = []
         minimum = self.settings.amplitude_range[0]
-        with self.transport.lock:
-            for command in (
-                "SWE:STAT OFF",
-                f"OUTP:LOAD {self.settings.load}",
-                "VOLT:OFFS 0",
-                f"VOLT {number(minimum)}",
-            ):
-                try:
-                    self._set(command)
-                except InstrumentError as error:
-                    failures.append((command, error))
-        if failures:
-            error = failures[0][1]
-            raise SafeStateError(
-                self.transport.instrument,
-                error.command,
-                "the generator could not be set to minimum output ("
-                + "; ".join(f"{name}: {failure.problem}" for name, failure in failures)
-                + "); THE EXCITATION MAY STILL BE ON",
-                "press the 33500's Output key to switch the output off, or switch off the "
-                f"amplifier; if it refuses the minimum, set [{self.settings.rig_section}] "
-                f"min_amplitude (now {self.settings.min_amplitude_vpp:g} V into 50 ohm) in the "
-                "rig file to what it takes",
-            ) from error
+        self.every_setting_or_unsafe(
+            tuple(
+                (command, lambda command=command: self._set(command))
+                for command in (
+                    "SWE:STAT OFF",
+                    f"OUTP:LOAD {self.settings.load}",
+                    "VOLT:OFFS 0",
+                    f"VOLT {number(minimum)}",
+                )
+            ),
+            "the generator could not be set to minimum output",
+            "THE EXCITATION MAY STILL BE ON",
+            "press the 33500's Output key to switch the output off, or switch off the "
+            f"amplifier; if it refuses the minimum, set [{self.settings.rig_section}] "
+            f"min_amplitude (now {self.settings.min_amplitude_vpp:g} V into 50 ohm) in the "
+            "rig file to what it takes",
+        )
 
     def restore_after_reconnect(self) -> None:
         """On a reopened port: ``*IDN?``, stale errors read, minimum output, then the frequency."""

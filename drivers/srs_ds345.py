@@ -15,9 +15,7 @@ from dataclasses import dataclass, field
 
 from drivers.interfaces import (
     CommandRejected,
-    InstrumentError,
     ProtocolError,
-    SafeStateError,
 )
 from drivers.replies import malformed, parse_float, parse_int, reply_text
 from drivers.transport import LineSettings, SerialInstrument, format_fixed
@@ -259,32 +257,21 @@ class DS345(SerialInstrument):
         Every one of the three is sent even when an earlier one fails: a lost or garbled
         reply does not mean the setting did not act, and the minimum amplitude matters most.
         """
-        failures: list[tuple[str, InstrumentError]] = []
         sep = self.settings.argument_separator
-        with self.transport.lock:
-            for name, setting in (
+        self.every_setting_or_unsafe(
+            (
                 (f"MENA{sep}0", self.modulation_off),
                 (f"OFFS{sep}0", lambda: self.set_offset(0.0)),
                 (f"AMPL{sep}minimum", self.set_off_amplitude),
-            ):
-                try:
-                    setting()
-                except InstrumentError as error:
-                    failures.append((name, error))
-        if failures:
-            error = failures[0][1]
-            raise SafeStateError(
-                self.transport.instrument,
-                error.command,
-                "the generator could not be set to minimum output ("
-                + "; ".join(f"{name}: {failure.problem}" for name, failure in failures)
-                + "); THE EXCITATION MAY STILL BE ON",
-                "turn the DS345 amplitude down or switch off the Crown amplifier by hand; "
-                f"if the DS345 refuses the minimum amplitude, set [{self.settings.rig_section}] "
-                f"min_amplitude (now {self.settings.min_amplitude_vpp:g} V) or "
-                f"zero_output_allowed (now {str(self.settings.zero_output_allowed).lower()}) "
-                "in the rig file to what it takes",
-            ) from error
+            ),
+            "the generator could not be set to minimum output",
+            "THE EXCITATION MAY STILL BE ON",
+            "turn the DS345 amplitude down or switch off the Crown amplifier by hand; "
+            f"if the DS345 refuses the minimum amplitude, set [{self.settings.rig_section}] "
+            f"min_amplitude (now {self.settings.min_amplitude_vpp:g} V) or "
+            f"zero_output_allowed (now {str(self.settings.zero_output_allowed).lower()}) "
+            "in the rig file to what it takes",
+        )
 
     def restore_after_reconnect(self) -> None:
         """On a reopened port: ``*IDN?``, output to minimum, then the sine at the last frequency.

@@ -40,6 +40,7 @@ from drivers.interfaces import (
     LimitError,
     LinkEvent,
     ProtocolError,
+    SafeStateError,
 )
 from drivers.visa_port import is_visa_resource, open_visa_port
 
@@ -583,6 +584,34 @@ class SerialInstrument(abc.ABC):
         if not low <= value <= high:
             allowed = f"in [{low:g}, {high:g}] {unit}" + (f" {at}" if at else "")
             raise self.refusal(command, f"{what} {value!r} {unit}", allowed)
+
+    def every_setting_or_unsafe(
+        self,
+        settings: tuple[tuple[str, Callable[[], object]], ...],
+        failed: str,
+        consequence: str,
+        remedy: str,
+    ) -> None:
+        """Apply every ``(name, setting)`` under the transport's lock, each even when one
+        before failed; then a SafeStateError: ``failed (each failure); consequence``.
+
+        A lost or garbled reply does not mean a setting did not act, and the last one
+        (the minimum output, say) may matter most.
+        """
+        failures: list[tuple[str, InstrumentError]] = []
+        with self.transport.lock:
+            for name, setting in settings:
+                try:
+                    setting()
+                except InstrumentError as error:
+                    failures.append((name, error))
+        if failures:
+            error = failures[0][1]
+            problems = "; ".join(f"{name}: {failure.problem}" for name, failure in failures)
+            raise SafeStateError(
+                self.transport.instrument, error.command, f"{failed} ({problems}); {consequence}",
+                remedy,
+            ) from error
 
     def __enter__(self) -> Self:
         return self

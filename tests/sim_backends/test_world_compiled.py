@@ -10,6 +10,7 @@ from labgyro.ring import point_mass_matrix
 from labgyro.stochastic import forced
 from sim_backends.config import RigSettings
 from sim_backends.world import Ring
+from tests.sim_backends.conftest import WORLD_KERNELS
 
 pytest.importorskip("labgyro.stochastic.forced_kernels")
 
@@ -38,9 +39,7 @@ def shaken_inputs(steps=3000, seed=0):
 @pytest.fixture(autouse=True)
 def compiled_from_the_first_step(monkeypatch):
     monkeypatch.setattr(forced, "COMPILE_AFTER_STEPS", -1)
-    monkeypatch.setattr(
-        forced, "_warm", {"propagate_varying", "held_input_midpoints", "propagate_sampled"}
-    )
+    monkeypatch.setattr(forced, "_warm", set(WORLD_KERNELS))
 
 
 def test_past_the_threshold_the_kernel_compiles_in_the_background_and_numpy_steps_meanwhile(
