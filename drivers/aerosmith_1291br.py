@@ -28,6 +28,8 @@ from drivers.interfaces import (
     ProtocolError,
     SafeStateError,
     TableStatus,
+    reads,
+    removes_energy,
 )
 from drivers.replies import parse_float, parse_int, reply_text
 from drivers.transport import LineSettings, SerialInstrument, format_fixed
@@ -145,6 +147,7 @@ class Aerosmith1291BR(SerialInstrument):
         self._command("SRV1")
         self._servo_on = True
 
+    @removes_energy
     @_stops_motion_on_error
     def servo_off(self) -> None:
         """STO, then SRV0 (thesis shutdown order)."""
@@ -214,6 +217,7 @@ class Aerosmith1291BR(SerialInstrument):
         self._may_be_moving = True
         self._command("HOM")
 
+    @removes_energy
     @_stops_motion_on_error
     def stop(self) -> None:
         """STO: stop any motion; a failed STO is sent again (STOP_ATTEMPTS in all).
@@ -226,28 +230,35 @@ class Aerosmith1291BR(SerialInstrument):
         self._may_be_moving = True  # until the controller has taken the STO
         self._send_stop()
 
+    @removes_energy
     def safe_state(self) -> None:
         """The table's safe state: stopped (STO)."""
         self.stop()
 
+    @reads
     def may_be_moving(self) -> bool:
         """Whether a motion was commanded and no STO acknowledged since."""
         return self._may_be_moving
 
-    def restore_after_reconnect(self) -> None:
-        """On a reopened port: STO first if the table may be moving, then MXV and ACL again.
+    @removes_energy
+    def restore_safety(self) -> None:
+        """On a reopened port: STO first if the table may be moving, then a PVE.
 
         The servo and any motion are left as they are: nothing here switches the servo on
-        or starts a motion. A PVE after the STO checks that the controller answers.
+        or starts a motion. The PVE checks that the controller answers.
         """
         if self._may_be_moving:
             self._send_stop()
         self.rate()
+
+    def restore_settings(self) -> None:
+        """On a reopened port, after :meth:`restore_safety`: the MXV and ACL last sent."""
         if self._max_rate_sent is not None:
             self._command(self._spell("MXV", math.degrees(self._max_rate_sent)))
         if self._acceleration_sent is not None:
             self._command(self._spell("ACL", math.degrees(self._acceleration_sent)))
 
+    @removes_energy
     def close(self) -> None:
         """STO, then close the port (closed even when STO fails)."""
         try:
@@ -257,21 +268,25 @@ class Aerosmith1291BR(SerialInstrument):
 
     # -- queries -------------------------------------------------------------------------
 
+    @reads
     @_stops_motion_on_error
     def position(self) -> float:
         """PPO: angular position, rad."""
         return math.radians(self._query_number("PPO", "an angular position in deg"))
 
+    @reads
     @_stops_motion_on_error
     def rate(self) -> float:
         """PVE: angular rate, rad/s."""
         return math.radians(self._query_number("PVE", "an angular rate in deg/s"))
 
+    @reads
     @_stops_motion_on_error
     def status_word(self) -> int:
         """STA (provisional, [drivers]): the controller's status word."""
         return parse_status_word(self._command("STA"), self.transport.instrument)
 
+    @reads
     @_stops_motion_on_error
     def motion_complete(self, tolerance: float) -> bool:
         """MCO (provisional, [drivers] disagree): the move ended within ``tolerance`` rad."""
@@ -282,6 +297,7 @@ class Aerosmith1291BR(SerialInstrument):
             raw, self.transport.instrument, command, self.settings.motion_complete_reply
         )
 
+    @reads
     @_stops_motion_on_error
     def status(self) -> TableStatus:
         """Servo (as commanded by this driver), motion (from PVE), position, rate, faults."""

@@ -11,15 +11,67 @@ The rig calls it on any exit from a protocol; a failure to reach it is a
 
 Errors: one hierarchy rooted at :class:`InstrumentError`; every message names the
 instrument, the command and what to do.
+
+What a method does to the instrument is declared next to it: :func:`reads` (it changes
+nothing on the instrument) or :func:`removes_energy` (it only takes energy out: stop, servo
+off, modulation off, output off, amplitude to its floor). Everything else may move or
+energise something, and the rig refuses it while STOP is latched: a method nobody declared
+is gated (:func:`effect_of`).
 """
 
 import enum
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, TypeVar, runtime_checkable
 
 import numpy as np
 import numpy.typing as npt
+
+# ---------------------------------------------------------------------------------------
+# What a method does to its instrument
+
+
+class Effect(enum.StrEnum):
+    """What a driver method declares it does to the instrument (see the module docstring)."""
+
+    READ = "read"
+    REMOVES_ENERGY = "removes energy"
+
+
+_Method = TypeVar("_Method", bound=Callable[..., Any])
+#: The attribute a declaration sets on the function (functools.wraps carries it over).
+EFFECT_ATTRIBUTE = "__instrument_effect__"
+
+
+def _declare(effect: Effect) -> Callable[[_Method], _Method]:
+    def declare(method: _Method) -> _Method:
+        target = method.fget if isinstance(method, property) else method
+        setattr(target, EFFECT_ATTRIBUTE, effect)
+        return method
+
+    return declare
+
+
+#: Declares a method a read: it asks the instrument something and changes nothing on it.
+reads = _declare(Effect.READ)
+#: Declares a method energy-removing: it stops motion, switches a servo, a modulation or an
+#: output off, or lowers an output to its floor, and nothing else.
+removes_energy = _declare(Effect.REMOVES_ENERGY)
+
+
+def effect_of(instrument: object, method: str) -> Effect | None:
+    """What ``method`` of ``instrument`` (an object or a class) declares it does, or None.
+
+    None is the default: the method may move or energise something.
+    """
+    kind = instrument if isinstance(instrument, type) else type(instrument)
+    attribute = getattr(kind, method, None)
+    if isinstance(attribute, property):
+        attribute = attribute.fget
+    found = getattr(attribute, EFFECT_ATTRIBUTE, None)
+    return found if isinstance(found, Effect) else None
+
 
 # ---------------------------------------------------------------------------------------
 # Errors
@@ -235,12 +287,20 @@ class Block:
 
 @runtime_checkable
 class SafeInstrument(Protocol):
-    """What every instrument offers the rig: a safe state, and release of the hardware."""
+    """What every instrument offers the rig: a safe state, and release of the hardware.
 
+    The interfaces declare what each of their methods does (:func:`reads`,
+    :func:`removes_energy`, or neither: it may move or energise something); a driver
+    declares the same next to its own methods, and may declare its extra methods.
+    A DAQ's ``start`` and ``read_block`` are reads: acquiring moves and energises nothing.
+    """
+
+    @removes_energy
     def safe_state(self) -> None:
         """Put the instrument in its safe state; raise SafeStateError if that fails."""
         ...
 
+    @removes_energy
     def close(self) -> None:
         """Reach the safe state, then release the port or task."""
         ...
@@ -257,6 +317,7 @@ class RateTable(SafeInstrument, Protocol):
         """Switch the servo (software controller) on."""
         ...
 
+    @removes_energy
     def servo_off(self) -> None:
         """Stop the table, then switch the servo off."""
         ...
@@ -285,18 +346,22 @@ class RateTable(SafeInstrument, Protocol):
         """Move to an angular position, rad."""
         ...
 
+    @reads
     def position(self) -> float:
         """Angular position, rad."""
         ...
 
+    @reads
     def rate(self) -> float:
         """Angular rate, rad/s (signed)."""
         ...
 
+    @removes_energy
     def stop(self) -> None:
         """Stop any motion."""
         ...
 
+    @reads
     def status(self) -> TableStatus:
         """Servo, motion, position, rate and faults."""
         ...
@@ -309,6 +374,7 @@ class FunctionGenerator(SafeInstrument, Protocol):
     Safe state: modulation off, minimum amplitude, zero offset.
     """
 
+    @reads
     def identify(self) -> str:
         """The instrument's identification string."""
         ...
@@ -337,6 +403,7 @@ class FunctionGenerator(SafeInstrument, Protocol):
         """Start one single-trigger sweep."""
         ...
 
+    @removes_energy
     def modulation_off(self) -> None:
         """Stop any sweep or modulation; the carrier stays on."""
         ...
@@ -349,6 +416,7 @@ class Shaker(SafeInstrument, Protocol):
     Safe state: off.
     """
 
+    @removes_energy
     def off(self) -> None:
         """Stop shaking."""
         ...
@@ -361,6 +429,7 @@ class Shaker(SafeInstrument, Protocol):
         """Shake with a sine of ``frequency`` Hz and amplitude (peak) ``level``, V."""
         ...
 
+    @reads
     def state(self) -> ShakerState:
         """Mode, level and frequency now."""
         ...
@@ -383,14 +452,17 @@ class DAQ(SafeInstrument, Protocol):
         """Sample rate, Hz."""
         ...
 
+    @reads
     def start(self) -> None:
         """Start acquiring; the first block starts at sample index 0."""
         ...
 
+    @reads
     def read_block(self, timeout: float | None = None) -> Block:
         """The next block; raises DataLossError on a gap, InstrumentTimeout after ``timeout`` s."""
         ...
 
+    @removes_energy
     def stop(self) -> None:
         """Stop acquiring and release the hardware task."""
         ...

@@ -29,6 +29,8 @@ from drivers.interfaces import (
     SafeStateError,
     ShakerMode,
     ShakerState,
+    reads,
+    removes_energy,
 )
 from drivers.ni_daq import NidaqmxApi, create_task, stop_and_close, translate_daq_error
 
@@ -107,6 +109,7 @@ class ManualShaker:
         self._clock = clock
         self._state = ShakerState(ShakerMode.OFF)
 
+    @removes_energy
     def off(self) -> None:
         """Ask the operator to switch the output off."""
         self._request(ShakerState(ShakerMode.OFF), "Switch the KCF PA5100 output off.")
@@ -128,10 +131,12 @@ class ManualShaker:
             "and start it.",
         )
 
+    @reads
     def state(self) -> ShakerState:
         """The last confirmed state."""
         return self._state
 
+    @removes_energy
     def safe_state(self) -> None:
         """Off, confirmed; SafeStateError if the operator declines or cannot be asked."""
         try:
@@ -139,6 +144,7 @@ class ManualShaker:
         except Exception as error:
             raise _safe_state_error(self.name, error) from error
 
+    @removes_energy
     def close(self) -> None:
         """Safe state."""
         self.safe_state()
@@ -285,6 +291,7 @@ class DaqShaker:
         actual = cycles * settings.rate / samples
         self._generate(waveform, ShakerState(ShakerMode.SINE, level, actual))
 
+    @removes_energy
     def off(self) -> None:
         """Stop the waveform and hold the output at 0 V."""
         self._release()
@@ -297,10 +304,12 @@ class DaqShaker:
             task.close()
         self._state = ShakerState(ShakerMode.OFF, since=self._clock())
 
+    @reads
     def state(self) -> ShakerState:
         """What is being generated."""
         return self._state
 
+    @removes_energy
     def safe_state(self) -> None:
         """Off; SafeStateError if the output cannot be brought to 0 V."""
         try:
@@ -308,10 +317,12 @@ class DaqShaker:
         except InstrumentError as error:
             raise _safe_state_error(self.name, error) from error
 
+    @removes_energy
     def close(self) -> None:
         """Safe state (the output task is released)."""
         self.safe_state()
 
+    @reads
     def check_output(self) -> None:
         """Open the output task and its channel, then close it unwritten (bring-up).
 

@@ -41,6 +41,8 @@ from drivers.interfaces import (
     CommandRejected,
     InstrumentError,
     ProtocolError,
+    reads,
+    removes_energy,
 )
 from drivers.replies import malformed, reply_text
 from drivers.transport import LineSettings, SerialInstrument
@@ -146,11 +148,13 @@ class Keysight33500(SerialInstrument):
 
     # -- common commands -----------------------------------------------------------------
 
+    @reads
     def identify(self) -> str:
         """``*IDN?``: the identification, checked to name a model with ``expected_model``."""
         raw = self.transport.query("*IDN?")
         return parse_identity(raw, self.transport.instrument, self.settings.expected_model)
 
+    @reads
     def read_errors(self) -> list[tuple[int, str]]:
         """``SYST:ERR?`` until ``+0``: every queued error (code, text), oldest first."""
         errors: list[tuple[int, str]] = []
@@ -197,7 +201,7 @@ class Keysight33500(SerialInstrument):
             self.set_amplitude(amplitude_vpp)
             if offset != 0.0:
                 self.set_offset(offset)
-            self.set_output(True)
+            self.output_on()
 
     def set_frequency(self, frequency: float) -> None:
         """``FREQ``: output frequency, Hz."""
@@ -218,9 +222,14 @@ class Keysight33500(SerialInstrument):
         self._check_offset(command, offset)
         self._set(command)
 
-    def set_output(self, on: bool) -> None:
-        """``OUTP ON|OFF``: the output relay."""
-        self._set(f"OUTP {'ON' if on else 'OFF'}")
+    def output_on(self) -> None:
+        """``OUTP ON``: close the output relay."""
+        self._set("OUTP ON")
+
+    @removes_energy
+    def output_off(self) -> None:
+        """``OUTP OFF``: open the output relay."""
+        self._set("OUTP OFF")
 
     # -- sweeps ----------------------------------------------------------------------------
 
@@ -244,14 +253,16 @@ class Keysight33500(SerialInstrument):
         """``*TRG``: run one sweep (trigger source bus)."""
         self._set("*TRG")
 
+    @removes_energy
     def modulation_off(self) -> None:
         """``SWE:STAT OFF``: the sweep off; the carrier stays on."""
         self._set("SWE:STAT OFF")
 
     # -- safety --------------------------------------------------------------------------
 
+    @removes_energy
     def safe_state(self) -> None:
-        """Sweep off, the load setting, zero offset, minimum amplitude; SafeStateError if it fails.
+        """The load setting, minimum amplitude, zero offset, sweep off, then the output relay open.
 
         Every one is sent even when an earlier one fails: a lost or garbled reply does
         not mean the setting did not act, and the minimum amplitude matters most. The
@@ -262,13 +273,14 @@ class Keysight33500(SerialInstrument):
             tuple(
                 (command, lambda command=command: self._set(command))
                 for command in (
-                    "SWE:STAT OFF",
                     f"OUTP:LOAD {self.settings.load}",
-                    "VOLT:OFFS 0",
                     f"VOLT {number(minimum)}",
+                    "VOLT:OFFS 0",
+                    "SWE:STAT OFF",
+                    "OUTP OFF",
                 )
             ),
-            "the generator could not be set to minimum output",
+            "the generator could not be set to minimum output with its output relay open",
             "THE EXCITATION MAY STILL BE ON",
             "press the 33500's Output key to switch the output off, or switch off the "
             f"amplifier; if it refuses the minimum, set [{self.settings.rig_section}] "
@@ -276,16 +288,21 @@ class Keysight33500(SerialInstrument):
             "rig file to what it takes",
         )
 
-    def restore_after_reconnect(self) -> None:
-        """On a reopened port: ``*IDN?``, stale errors read, minimum output, then the frequency."""
+    @removes_energy
+    def restore_safety(self) -> None:
+        """On a reopened port: ``*IDN?``, stale errors read, then the safe state."""
         self.identify()
         self.stale_errors = tuple(self.read_errors())
         self.safe_state()
+
+    def restore_settings(self) -> None:
+        """After :meth:`restore_safety`: the sine waveform at the last frequency (output off)."""
         with self.transport.lock:
             self._set("FUNC SIN")
             if self._frequency_sent is not None:
                 self.set_frequency(self._frequency_sent)
 
+    @removes_energy
     def close(self) -> None:
         """Safe state, then close the port (closed even when the safe state fails)."""
         try:

@@ -36,6 +36,8 @@ from drivers.interfaces import (
     InstrumentError,
     InstrumentTimeout,
     InterlockError,
+    reads,
+    removes_energy,
 )
 
 MODEL = "NI-DAQmx"
@@ -228,6 +230,7 @@ class NiDaq:
         """The channels, in column order."""
         return tuple(ni.channel for ni in self.settings.channels)
 
+    @reads
     def only(self, name: str) -> "NiDaq":
         """The same device and settings reading channel ``name`` alone (bring-up, one by one)."""
         ni = next(ni for ni in self.settings.channels if ni.channel.name == name)
@@ -244,6 +247,7 @@ class NiDaq:
         """Started and not stopped."""
         return self._thread is not None
 
+    @reads
     def start(self) -> None:
         """Configure and start the task and the acquisition thread."""
         if self._thread is not None:
@@ -293,6 +297,7 @@ class NiDaq:
         )
         self._thread.start()
 
+    @reads
     def read_block(self, timeout: float | None = None) -> Block:
         """The next block; waits at most ``timeout`` s (default: one block plus read_timeout).
 
@@ -320,6 +325,7 @@ class NiDaq:
             raise item
         return item
 
+    @removes_energy
     def stop(self) -> None:
         """Stop the thread and the task, and drop unread blocks.
 
@@ -337,10 +343,12 @@ class NiDaq:
         if self._failure is not None and not self._failure_delivered:
             raise self._failure
 
+    @removes_energy
     def safe_state(self) -> None:
         """The DAQ's safe state: stopped."""
         self.stop()
 
+    @removes_energy
     def close(self) -> None:
         """Stop; the task is released."""
         self.stop()

@@ -16,6 +16,8 @@ from dataclasses import dataclass, field
 from drivers.interfaces import (
     CommandRejected,
     ProtocolError,
+    reads,
+    removes_energy,
 )
 from drivers.replies import malformed, parse_float, parse_int, reply_text
 from drivers.transport import LineSettings, SerialInstrument, format_fixed
@@ -127,6 +129,7 @@ class DS345(SerialInstrument):
 
     # -- common commands -----------------------------------------------------------------
 
+    @reads
     def identify(self) -> str:
         """``*IDN?``: the identification, checked to name the configured model."""
         raw = self.transport.query("*IDN?")
@@ -140,6 +143,7 @@ class DS345(SerialInstrument):
         """``*CLS``: clear the status registers."""
         self._set("*CLS")
 
+    @reads
     def event_status(self) -> int:
         """``*ESR?``: the standard event status register (reading clears it)."""
         return parse_esr(self.transport.query("*ESR?"), self.transport.instrument)
@@ -167,7 +171,7 @@ class DS345(SerialInstrument):
             self.set_function(Waveform.SINE)
             self.set_frequency(frequency)
             self.set_offset(0.0)
-            self.set_amplitude(amplitude_vpp, AmplitudeUnit.VPP)
+            self.set_amplitude(amplitude_vpp)
             if offset != 0.0:
                 self.set_offset(offset)
 
@@ -182,12 +186,17 @@ class DS345(SerialInstrument):
         self._set(command)
         self._frequency_sent = frequency
 
-    def set_amplitude(self, value: float, unit: AmplitudeUnit = AmplitudeUnit.VPP) -> None:
+    def set_amplitude(self, amplitude_vpp: float) -> None:
+        """AMPL: amplitude, V peak-to-peak (``AMPL xVP``)."""
+        self.set_amplitude_in(amplitude_vpp, AmplitudeUnit.VPP)
+
+    def set_amplitude_in(self, value: float, unit: AmplitudeUnit) -> None:
         """AMPL: amplitude in ``unit`` (V pp, V RMS, dBm); the range is checked as a sine's."""
         command = self._spell("AMPL", value) + AmplitudeUnit(unit).value
         self._check_amplitude(command, vpp_of(value, unit) if math.isfinite(value) else math.nan)
         self._set(command)
 
+    @removes_energy
     def set_off_amplitude(self) -> None:
         """AMPL at the safe state's amplitude (:attr:`DS345Settings.off_amplitude_vpp`)."""
         command = self._spell("AMPL", self.settings.off_amplitude_vpp) + AmplitudeUnit.VPP.value
@@ -206,16 +215,19 @@ class DS345(SerialInstrument):
             raise self.refusal(command, f"phase {phase!r} rad", "finite")
         self._set(command)
 
+    @reads
     def frequency(self) -> float:
         """``FREQ?``: output frequency, Hz."""
         raw = self.transport.query("FREQ?")
         text = reply_text(raw, self.transport.instrument, "FREQ?")
         return parse_float(text, raw, self.transport.instrument, "FREQ?", "a frequency in Hz")
 
+    @reads
     def amplitude(self) -> tuple[float, AmplitudeUnit]:
         """``AMPL?``: amplitude and the unit the instrument gives it in."""
         return parse_amplitude(self.transport.query("AMPL?"), self.transport.instrument)
 
+    @reads
     def offset(self) -> float:
         """``OFFS?``: DC offset, V."""
         raw = self.transport.query("OFFS?")
@@ -245,12 +257,14 @@ class DS345(SerialInstrument):
         """``*TRG``: run one sweep (trigger source single)."""
         self._set("*TRG")
 
+    @removes_energy
     def modulation_off(self) -> None:
         """MENA 0: sweep and modulation off."""
         self._set(f"MENA{self.settings.argument_separator}0")
 
     # -- safety --------------------------------------------------------------------------
 
+    @removes_energy
     def safe_state(self) -> None:
         """Modulation off, zero offset, minimum amplitude; SafeStateError if that fails.
 
@@ -273,19 +287,23 @@ class DS345(SerialInstrument):
             "in the rig file to what it takes",
         )
 
-    def restore_after_reconnect(self) -> None:
-        """On a reopened port: ``*IDN?``, output to minimum, then the sine at the last frequency.
-
-        Nothing here raises the output: modulation off, zero offset and the safe state's
-        amplitude go first, the waveform and the frequency after.
-        """
+    @removes_energy
+    def restore_safety(self) -> None:
+        """On a reopened port: ``*IDN?``, then the output to its minimum (the safe state)."""
         self.identify()
         self.safe_state()
+
+    def restore_settings(self) -> None:
+        """After :meth:`restore_safety`: the sine at the last frequency (at the minimum amplitude).
+
+        Nothing here raises the output: the waveform and the frequency only.
+        """
         with self.transport.lock:
             self.set_function(Waveform.SINE)
             if self._frequency_sent is not None:
                 self.set_frequency(self._frequency_sent)
 
+    @removes_energy
     def close(self) -> None:
         """Safe state, then close the port (closed even when the safe state fails)."""
         try:

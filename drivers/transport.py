@@ -41,6 +41,7 @@ from drivers.interfaces import (
     LinkEvent,
     ProtocolError,
     SafeStateError,
+    reads,
 )
 from drivers.visa_port import is_visa_resource, open_visa_port
 
@@ -487,8 +488,17 @@ class SerialInstrument(abc.ABC):
     ``line: LineSettings`` field) and implements ``close`` (safe state, then
     ``transport.close()``); a ``with`` block calls ``close`` on the way out, error or not.
     After a lost link the transport reopens the port (on the next command, or
-    :meth:`reconnect`) and runs :meth:`restore_after_reconnect` first.
+    :meth:`reconnect`) and runs :meth:`restore_after_reconnect` first: the driver's
+    :meth:`restore_safety`, then its :meth:`restore_settings` unless :attr:`inhibit` is
+    latched (the rig's STOP: nothing but safety may be sent now); the settings then wait
+    (:attr:`settings_pending`) until the owner sends them.
     """
+
+    #: Set by the owner (the rig's STOP latch): an object whose ``latched`` is True while
+    #: only reads and energy-removing commands may be sent; None: never.
+    inhibit: Any = None
+    #: A reconnect's settings were held back by :attr:`inhibit` and are not yet restored.
+    settings_pending = False
 
     MODEL: ClassVar[str]
     Settings: ClassVar[type[Any]]
@@ -542,10 +552,27 @@ class SerialInstrument(abc.ABC):
         """Reopen the port and restore the settings (:meth:`restore_after_reconnect`)."""
         self.transport.reconnect()
 
-    @abc.abstractmethod
     def restore_after_reconnect(self) -> None:
-        """What the driver sends first on a reopened port: its safety and its settings."""
+        """What the transport runs first on a reopened port: safety, then the settings.
 
+        The settings are held back while :attr:`inhibit` is latched (see the class docstring).
+        """
+        self.restore_safety()
+        if self.inhibit is not None and self.inhibit.latched:
+            self.settings_pending = True
+            return
+        self.restore_settings()
+        self.settings_pending = False
+
+    @abc.abstractmethod
+    def restore_safety(self) -> None:
+        """On a reopened port, first: what makes the instrument safe (reads and removals only)."""
+
+    @abc.abstractmethod
+    def restore_settings(self) -> None:
+        """On a reopened port, after :meth:`restore_safety`: the settings the driver last sent."""
+
+    @reads
     def may_be_moving(self) -> bool:
         """Whether the instrument may still be moving (a table not yet stopped); False here."""
         return False
@@ -556,6 +583,7 @@ class SerialInstrument(abc.ABC):
         if self.on_link is not None:
             self.on_link(event)
 
+    @reads
     def refusal(self, command: str, what: str, allowed: str) -> LimitError:
         """The LimitError that refuses ``command`` before it is sent: ``what is not allowed``."""
         return LimitError(
@@ -566,6 +594,7 @@ class SerialInstrument(abc.ABC):
             "the instrument's specification",
         )
 
+    @reads
     def refuse_out_of_range(
         self,
         command: str,

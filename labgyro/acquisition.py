@@ -15,7 +15,9 @@ for a subscriber that falls behind (``throttle``: the run writer's disk) rather 
 pile up blocks for it, since no sample is lost by waiting there.
 
 A subscriber's failure (the writer's disk, its memory budget) or the DAQ's (overflow,
-timeout) stops the pump; the failure is raised to every waiter and by :meth:`check`.
+timeout) stops the pump; the failure is raised to every waiter and by :meth:`check`, and
+one that comes while the pump is being stopped is raised by :meth:`stop`. :meth:`stop`
+waits at most :data:`STOP_TIMEOUT_S` for the pump, then says what it waited for.
 """
 
 import threading
@@ -24,10 +26,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from drivers.interfaces import DAQ, Block, DataLossError
+from drivers.interfaces import DAQ, Block, DataLossError, InstrumentTimeout
 
 #: Longest wait of a waiter before it looks at its own conditions again (abort, pause), s.
 POLL_S = 0.05
+#: Longest wait for the pump's thread to end once asked to stop, s of wall time.
+STOP_TIMEOUT_S = 10.0
 
 Subscriber = Callable[[Block], None]
 
@@ -84,6 +88,8 @@ class Acquisition:
         self._failure: BaseException | None = None
         self._stopping = False
         self._thread: threading.Thread | None = None
+        self._handing = threading.Lock()  # held while a block goes to the subscribers
+        self._stop_failure: BaseException | None = None
 
     @property
     def free_running(self) -> bool:
@@ -112,9 +118,15 @@ class Acquisition:
             self._next_index, self._blocks, self.daq.rate, self._gaps, self._overflows
         )
 
-    def subscribe(self, subscriber: Subscriber) -> None:
-        """Hand every block to ``subscriber`` on the pump's thread; it must not block."""
-        self._subscribers.append(subscriber)
+    def subscribe(self, subscriber: Subscriber) -> int:
+        """Hand every block to ``subscriber`` on the pump's thread; it must not block.
+
+        Returns the index of the first sample it will see: no block is handed on between
+        the subscription and that index.
+        """
+        with self._handing:
+            self._subscribers.append(subscriber)
+            return self._next_index
 
     def start(self) -> None:
         """Start the DAQ and the pump (index 0 is the DAQ's first sample)."""
@@ -155,26 +167,41 @@ class Acquisition:
         with self._changed:
             self._raise_failure()
 
-    def collect(self, start: int, stop: int) -> Callable[[], np.ndarray]:
-        """Keep samples [start, stop) as they pass; the returned call gives them, stacked.
+    def collect(self, samples: int) -> tuple[int, Callable[[], np.ndarray]]:
+        """Keep the next ``samples`` samples as they pass: (their first index, the call that
+        gives them, stacked).
 
-        Subscribe before the pump reaches ``start``.
+        The keeper subscribes before the first index is taken, so no block passes unseen;
+        the call raises DataLossError, naming the gap, when fewer samples were kept.
         """
         kept: list[np.ndarray] = []
         channels = len(self.daq.channels)
+        window = [0, 0]
 
         def keep(block: Block) -> None:
-            lo, hi = max(block.start_index, start), min(block.next_index, stop)
+            lo, hi = max(block.start_index, window[0]), min(block.next_index, window[1])
             if hi > lo:
                 kept.append(block.data[lo - block.start_index : hi - block.start_index].copy())
 
-        self.subscribe(keep)
+        with self._handing:
+            self._subscribers.append(keep)
+            window[:] = [self._next_index, self._next_index + samples]
+        start, stop = window
 
-        def samples() -> np.ndarray:
+        def collected() -> np.ndarray:
             self._subscribers.remove(keep)
-            return np.vstack(kept) if kept else np.zeros((0, channels))
+            data = np.vstack(kept) if kept else np.zeros((0, channels))
+            if data.shape[0] != samples:
+                raise DataLossError(
+                    getattr(self.daq, "name", "DAQ"),
+                    "collect",
+                    f"kept {data.shape[0]} of the samples [{start}, {stop}) asked for: "
+                    f"samples {start + data.shape[0]} to {stop} are missing",
+                    "run the step again; if it repeats, the acquisition stopped early",
+                )
+            return data
 
-        return samples
+        return start, collected
 
     def stop(self) -> None:
         """Stop the pump, then the DAQ (even when the pump failed); raises the DAQ's error."""
@@ -185,8 +212,21 @@ class Acquisition:
             self._release()
         thread, self._thread = self._thread, None
         if thread is not None:
-            thread.join()
+            thread.join(STOP_TIMEOUT_S)
         self.daq.stop()
+        if thread is not None and thread.is_alive():
+            raise InstrumentTimeout(
+                getattr(self.daq, "name", "DAQ"),
+                "read_block",
+                f"the acquisition's thread did not stop within {STOP_TIMEOUT_S:g} s: it is "
+                "still waiting for a block from the DAQ (stopping the DAQ did not end that "
+                "wait either)",
+                "check the DAQ's device and driver; the samples handed on so far are kept",
+            )
+        with self._changed:
+            failure, self._stop_failure = self._stop_failure, None
+        if failure is not None:
+            raise failure
 
     def _pump(self) -> None:
         try:
@@ -204,9 +244,11 @@ class Acquisition:
                     self._overflows += 1
                     raise
                 self._hand_on(block)
-        except BaseException as failure:  # raised to every waiter; never lost
+        except BaseException as failure:  # raised to every waiter, or by stop; never lost
             with self._changed:
-                if not self._stopping:
+                if self._stopping:
+                    self._stop_failure = failure
+                else:
                     self._failure = failure
                 self._changed.notify_all()
 
@@ -222,12 +264,13 @@ class Acquisition:
                 f"block starts at sample {block.start_index}, expected {self._next_index}",
                 "start a new acquisition; the record has a gap",
             )
-        for subscriber in tuple(self._subscribers):
-            subscriber(block)
-        with self._changed:
-            self._next_index = block.next_index
-            self._blocks += 1
-            self._changed.notify_all()
+        with self._handing:
+            for subscriber in tuple(self._subscribers):
+                subscriber(block)
+            with self._changed:
+                self._next_index = block.next_index
+                self._blocks += 1
+                self._changed.notify_all()
 
     def _raise_failure(self) -> None:
         if self._failure is not None:

@@ -23,8 +23,9 @@ import contextlib
 import json
 import math
 import tempfile
+import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -44,10 +45,11 @@ from labgyro.errors import InputError
 from labgyro.instruments import ROLES, roles
 from labgyro.instruments.base import Wiring
 from labgyro.instruments.ni_daq import physical_channels
+from labgyro.ledger import Ledger
 from labgyro.operator import Operator, Prompt, SimulatedOperator
 from labgyro.rig_config import RigConfig, load_rig_config
 from labgyro.storage.schema import Event
-from labgyro.wrappers import Gated, LoggedCalls, MotionInhibit, driver_class
+from labgyro.wrappers import CommandPath, MotionInhibit, driver_class, unwrapped
 
 __all__ = ["Rig", "RigClock", "build_rig", "hardware_instrument", "world_settings"]
 
@@ -74,6 +76,8 @@ class Rig:
         powered_off: instruments the operator has confirmed switching off by hand (see
             :class:`Prompt`); the safe state does not command them.
         inhibit: STOP's latch.
+        ledger: every command that passed through the rig and every reading, by
+            instrument (:mod:`labgyro.ledger`): what the GUI and the run file show.
         horizon: on the simulated rig in virtual time, how far its DAQ may acquire.
         acquisition: the run's acquisition while it owns the DAQ (the safe state then
             leaves the DAQ to it: the run stops it as it ends), or None.
@@ -91,6 +95,7 @@ class Rig:
     links: dict[str, Any] = field(default_factory=dict)
     powered_off: set[str] = field(default_factory=set)
     inhibit: MotionInhibit = field(default_factory=lambda: MotionInhibit(tuple(ROLES)))
+    ledger: Ledger = field(default_factory=lambda: Ledger({}, time.time))
     others: dict[str, Any] = field(default_factory=dict)
     horizon: Any = None
     acquisition: Any = None
@@ -98,6 +103,7 @@ class Rig:
     _stack: contextlib.ExitStack = field(default_factory=contextlib.ExitStack)
     _sink: EventSink | None = None
     _waiter: Callable[[float], None] | None = None
+    _refusing: threading.local = field(default_factory=threading.local)
 
     @property
     def backend(self) -> str:
@@ -133,13 +139,43 @@ class Rig:
         """STOP: latch the inhibit, then the safe state (SafeStateError as safe_state)."""
         self.inhibit.latch(reason)
         self.log("rig", "stop()", reply=f"latched: {reason}")
-        self.safe_state()
+        with self.ledger.acting_as("STOP"):
+            self.safe_state()
 
     def release_stop(self) -> None:
-        """The operator's Release STOP: energising commands are accepted again."""
-        if self.inhibit.latched:
-            self.inhibit.release()
-            self.log("rig", "release_stop()", reply="released by the operator")
+        """The operator's Release STOP: every command is accepted again.
+
+        The settings a reconnect held back while latched (the 1291BR's MXV and ACL, a
+        generator's waveform and frequency) are sent now, through the rig.
+        """
+        if not self.inhibit.latched:
+            return
+        self.inhibit.release()
+        self.log("rig", "release_stop()", reply="released by the operator")
+        with self.ledger.acting_as("Release STOP (settings held back by a reconnect)"):
+            for instrument in self.instruments.values():
+                if getattr(unwrapped(instrument), "settings_pending", False):
+                    instrument.restore_settings()
+                    unwrapped(instrument).settings_pending = False
+
+    def acting_as(self, who: str) -> contextlib.AbstractContextManager[None]:
+        """A ``with`` block whose commands the ledger enters as ``who``'s (this thread)."""
+        return self.ledger.acting_as(who)
+
+    @contextlib.contextmanager
+    def commands_refused(self, reason: str | None) -> Iterator[None]:
+        """A ``with`` block in which this thread's commands are refused (``reason``: why), or
+        allowed as usual with None. Reads and energy-removing commands still pass."""
+        before = getattr(self._refusing, "reason", None)
+        self._refusing.reason = reason
+        try:
+            yield
+        finally:
+            self._refusing.reason = before
+
+    def refusal_reason(self) -> str | None:
+        """Why this thread's commands are refused now (:meth:`commands_refused`), or None."""
+        return getattr(self._refusing, "reason", None)
 
     def pacing(self) -> tuple[Callable[[int], None] | None, Callable[[], None] | None]:
         """How an acquisition of this rig's DAQ is paced: ``(demand, release)``.
@@ -205,8 +241,23 @@ class Rig:
         if event.state == "lost" and event.may_be_moving:
             self.inhibit.latch(f"{event.instrument}: link lost while it may be moving")
         self.log("rig", f"link {event.state}", reply=f"{event.instrument}: {event.detail}")
+        if event.state == "reconnected":
+            self._enter_restoration(event.instrument)
         for listener in list(self.link_listeners):
             listener(event)
+
+    def _enter_restoration(self, instrument: str) -> None:
+        """The ledger's entry of what a driver sent on its reopened port (not through the rig)."""
+        for section, wrapped in self.instruments.items():
+            driver = unwrapped(wrapped)
+            if getattr(getattr(driver, "transport", None), "instrument", None) != instrument:
+                continue
+            with self.ledger.acting_as("reconnect"):
+                done = ("restore_safety",) + (
+                    () if getattr(driver, "settings_pending", False) else ("restore_settings",)
+                )
+                for method in done:
+                    self.ledger.settle(self.ledger.commanded(section, method, {}), "done")
 
     def release(self) -> None:
         """Release every port, task and simulator without commanding anything (rig check)."""
@@ -238,18 +289,8 @@ class Rig:
         its safe state.
         """
         failures: list[InstrumentError | Exception] = []
-        for name, instrument in self.instruments.items():
-            if name in self.powered_off:
-                self.log("rig", f"{name}.safe_state()", reply="skipped: powered off by hand")
-                continue
-            if name == "daq" and self.acquisition is not None:
-                self.log("rig", "daq.safe_state()", reply="left to its acquisition, which stops it")
-                continue
-            try:
-                with self.inhibit.gates[name]:  # a command in flight ends first
-                    instrument.safe_state()
-            except Exception as error:
-                failures.append(error)
+        with self.ledger.acting_as(f"safe state ({self.ledger.actor})"):
+            self._reach_safe_states(failures)
         self.log(
             "rig",
             "safe_state()",
@@ -265,6 +306,20 @@ class Rig:
                 "use the emergency brake knob on the 1291BR controller, switch the amplifier "
                 "and the PA5100 off by hand, then check the cables and ports",
             )
+
+    def _reach_safe_states(self, failures: list[InstrumentError | Exception]) -> None:
+        for name, instrument in self.instruments.items():
+            if name in self.powered_off:
+                self.log("rig", f"{name}.safe_state()", reply="skipped: powered off by hand")
+                continue
+            if name == "daq" and self.acquisition is not None:
+                self.log("rig", "daq.safe_state()", reply="left to its acquisition, which stops it")
+                continue
+            try:
+                with self.inhibit.gates[name]:  # a command in flight ends first
+                    instrument.safe_state()
+            except Exception as error:
+                failures.append(error)
 
     def close(self) -> None:
         """Safe state, then release every port, task and simulator (even if that fails).
@@ -450,20 +505,26 @@ def _rig(config: RigConfig, instruments: dict[str, Any], **rest: Any) -> Rig:
     core = {section: instruments[section] for section in ROLES}
     others = {section: i for section, i in instruments.items() if section not in ROLES}
     inhibit = MotionInhibit(tuple(instruments))
-    return Rig(config, **core, **rest, others=others, inhibit=inhibit)
+    known = roles()
+    ledger = Ledger({section: known[section].fold for section in instruments}, rest["clock"].now)
+    return Rig(config, **core, **rest, others=others, inhibit=inhibit, ledger=ledger)
 
 
 def _wrapped(rig: Rig) -> Rig:
-    """``rig`` with its calls logged (instruments without a wire) and STOP's gates in place."""
-    rig.shaker = LoggedCalls(rig.shaker, rig.shaker.name, ("off", "white_noise", "sine"), rig)
-    rig.daq = LoggedCalls(rig.daq, rig.daq.name, ("start", "stop"), rig)
-    for section, role in roles().items():
-        if role.energising and section in rig.config.instruments:
-            gated = Gated(rig.instrument(section), section, role.energising, rig.inhibit)
-            if section in rig.others:
-                rig.others[section] = gated
-            else:
-                setattr(rig, section, gated)
+    """``rig`` with every instrument behind its :class:`CommandPath` (latch, limits, ledger).
+
+    A serial driver holds back the settings of a reconnect while STOP is latched.
+    """
+    known = roles()
+    for section in rig.config.instruments:
+        instrument = rig.instrument(section)
+        if hasattr(instrument, "inhibit"):
+            instrument.inhibit = rig.inhibit
+        path = CommandPath(instrument, section, known[section], rig)
+        if section in rig.others:
+            rig.others[section] = path
+        else:
+            setattr(rig, section, path)
     return rig
 
 

@@ -5,8 +5,9 @@ their values into a plan (:meth:`Protocol.plan`, a list of
 :class:`~protocols.steps.Step`), and analyses a stored run (:meth:`Protocol.analyze`).
 
 :func:`dry_run` checks the whole plan (every set point against the rig's limits, the
-channels it needs, the total duration) and raises :class:`PlanError` listing every
-problem before anything moves. :func:`run_protocol` does the dry run, opens the run
+channels it needs, the total duration), then rehearses it on a recording rig where every
+command is checked (:mod:`protocols.rehearsal`), and raises :class:`PlanError` naming
+the problems before anything moves. :func:`run_protocol` does the dry run, opens the run
 file, performs the plan, and on *every* exit (done, aborted, failed, Ctrl-C) puts the
 rig in its safe state, then closes the run file with the status that tells what
 happened; a complete run is analysed, its results stored in the run file's ``/results``
@@ -35,6 +36,8 @@ from labgyro.storage.results import AnalysisResult, store_result
 from labgyro.storage.schema import RunMetadata, RunStatus
 from labgyro.storage.writer import RunWriteError, RunWriter
 from protocols.parameters import Parameter, measured_note, resolve, resolve_measured
+from protocols.rehearsal import Rehearsal, RehearsalRefused
+from protocols.rehearsal import rehearse as rehearse_steps
 from protocols.session import WRITER_MEMORY_BUDGET, RunAborted, RunControl, Session, StepPaused
 from protocols.steps import Step
 
@@ -122,16 +125,26 @@ class PlanError(InputError):
 
 @dataclass(frozen=True, eq=False)
 class Plan:
-    """A checked plan: the values, the steps and the rig time they take (s)."""
+    """A checked plan: the values, the steps, the rig time they take (s), and what its
+    rehearsal on the recording rig sent (nothing when it was not rehearsed)."""
 
     protocol: Protocol
     values: dict[str, Any]
     steps: tuple[Step, ...]
     duration_s: float
+    rehearsal: Rehearsal = field(default_factory=Rehearsal)
 
 
-def dry_run(protocol: Protocol, config: RigConfig, given: dict[str, Any]) -> Plan:
-    """Check the whole plan against the rig; PlanError (or InputError) before anything moves."""
+def dry_run(
+    protocol: Protocol, config: RigConfig, given: dict[str, Any], *, rehearse: bool = True
+) -> Plan:
+    """Check the whole plan against the rig; PlanError (or InputError) before anything moves.
+
+    First what the steps declare (their set points, the channels, the duration); then,
+    with ``rehearse``, the plan performed on a recording rig, every command it sends
+    checked against the limits (:mod:`protocols.rehearsal`): seconds of work for a long
+    plan, so a form that checks as the operator types passes ``rehearse=False``.
+    """
     values = protocol.resolve(given)
     steps = tuple(protocol.plan(values))
     limits: Limits = config.limits
@@ -154,7 +167,13 @@ def dry_run(protocol: Protocol, config: RigConfig, given: dict[str, Any]) -> Pla
         )
     if problems:
         raise PlanError(protocol.name, problems)
-    return Plan(protocol, values, steps, duration)
+    rehearsal = Rehearsal()
+    if rehearse:
+        try:
+            rehearsal = rehearse_steps(steps, config, duration)
+        except RehearsalRefused as refused:
+            raise PlanError(protocol.name, [refused.problem]) from None
+    return Plan(protocol, values, steps, duration, rehearsal)
 
 
 @dataclass(frozen=True, eq=False)
@@ -248,7 +267,8 @@ def run_protocol(
         session.note(measured_note(by_name[name], entry))
     try:
         session.start()
-        _perform(plan.steps, session)
+        with rig.acting_as(f"run {protocol.name}"):
+            _perform(plan.steps, session)
     except RunAborted as aborted:
         status, reason = RunStatus.ABORTED, str(aborted)
     except KeyboardInterrupt:
@@ -266,7 +286,8 @@ def run_protocol(
         status, error = RunStatus.FAILED, error or failure
         reason = _joined(reason, f"stopping the acquisition failed: {failure}")
     reason = _joined(reason, session.input_range.summary())
-    unsafe = _make_safe(rig)
+    with rig.acting_as(f"end of run {protocol.name}"):
+        unsafe = _make_safe(rig)
     if unsafe is not None:
         status = RunStatus.FAILED
         reason = _joined(reason, str(unsafe))
@@ -329,8 +350,10 @@ def _perform(steps: Sequence[Step], session: Session) -> None:
         session.check_abort()
         session.hold_while_paused()
         session.begin_step()
+        step = steps[number]
         try:
-            steps[number].perform(session)
+            with session.rig.commands_refused(None if step.rehearsed else step.description):
+                step.perform(session)
         except StepPaused:
             continue
         number += 1

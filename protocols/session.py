@@ -25,7 +25,14 @@ from typing import Any
 
 import numpy as np
 
-from drivers.interfaces import DAQ, Block, CommunicationError, InterlockError, LinkEvent
+from drivers.interfaces import (
+    DAQ,
+    Block,
+    CommunicationError,
+    DataLossError,
+    InterlockError,
+    LinkEvent,
+)
 from labgyro.acquisition import Acquisition
 from labgyro.operator import Prompt
 from labgyro.rig import Rig
@@ -184,13 +191,20 @@ class Session:
         columns of :attr:`channel_names`; else None (the run file has them, and a long
         record then takes no memory).
         """
-        start = self.index
-        stop = start + self._samples(duration)
-        kept = self.acquisition.collect(start, stop) if keep else None
+        samples = self._samples(duration)
+        if keep:
+            start, kept = self.acquisition.collect(samples)
+        else:
+            start, kept = self.index, None
+        stop = start + samples
         try:
             self._wait_until(stop)
-        finally:
-            data = kept() if kept is not None else None
+        except BaseException:
+            if kept is not None:
+                with contextlib.suppress(DataLossError):
+                    kept()  # the keeper unsubscribes; what the interruption raised stands
+            raise
+        data = kept() if kept is not None else None
         self.mark(label, start, stop, **tags)
         return data
 

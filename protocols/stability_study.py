@@ -104,6 +104,8 @@ def _problem(values: dict[str, Any], criterion: str) -> ThresholdProblem:
 class ComputeThresholds(Step):
     """mu0* at every damping ratio by one criterion, each logged as it is found."""
 
+    rehearsed = False  # computation only: the dry run leaves it out
+
     def __init__(self, values: dict[str, Any], criterion: str) -> None:
         self.values, self.criterion = values, criterion
 
@@ -124,6 +126,8 @@ class ComputeThresholds(Step):
 
 class SimulatePath(Step):
     """One SDE path at ``zeta`` and ``factor`` x the exact threshold, recorded as a segment."""
+
+    rehearsed = False  # computation only: the dry run leaves it out
 
     def __init__(self, values: dict[str, Any], zeta: float, factor: float) -> None:
         self.values, self.zeta, self.factor = values, zeta, factor

@@ -8,9 +8,10 @@ moves, and the run performs exactly that list.
 
 import abc
 import math
-from dataclasses import dataclass, field
-from typing import Any
+from dataclasses import dataclass, field, replace
+from typing import Any, ClassVar
 
+from labgyro.instruments.base import ROLES, Limited
 from labgyro.operator import Prompt
 from labgyro.rig_config import Limits
 from protocols.session import Session
@@ -22,7 +23,14 @@ MAX_SWEEP_S = 1000.0
 
 
 class Step(abc.ABC):
-    """One step of a plan."""
+    """One step of a plan.
+
+    ``rehearsed``: whether the dry run performs it on its recording rig (the default). A
+    step that commands no instrument and costs real work (a computed study) sets it
+    False; the rig then refuses any command from it during the run.
+    """
+
+    rehearsed: ClassVar[bool] = True
 
     @property
     @abc.abstractmethod
@@ -42,29 +50,20 @@ class Step(abc.ABC):
         """Do it."""
 
 
+def _limited(section: str, parameter: str) -> Limited:
+    return next(q for q in ROLES[section].limited if q.parameter == parameter)
+
+
 def _rate_problem(rate: float, limits: Limits, what: str) -> list[str]:
-    if abs(rate) > limits.max_rate:
-        return [
-            f"{what} {math.degrees(rate):g} deg/s exceeds the rig's limit "
-            f"{math.degrees(limits.max_rate):g} deg/s"
-        ]
-    return []
+    problem = replace(_limited("table", "rate"), what=what).problem(rate, limits)
+    return [problem] if problem is not None else []
 
 
 def _excitation_problems(frequencies: tuple[float, ...], vpp: float, limits: Limits) -> list[str]:
-    found = []
-    for frequency in frequencies:
-        if frequency > limits.max_excitation_frequency:
-            found.append(
-                f"excitation frequency {frequency:g} Hz exceeds the rig's limit "
-                f"{limits.max_excitation_frequency:g} Hz"
-            )
-    if vpp > limits.max_excitation_vpp:
-        found.append(
-            f"excitation amplitude {vpp:g} Vpp exceeds the rig's limit "
-            f"{limits.max_excitation_vpp:g} Vpp"
-        )
-    return found
+    frequency = _limited("generator", "frequency")
+    found = [frequency.problem(f, limits) for f in frequencies]
+    found.append(_limited("generator", "amplitude_vpp").problem(vpp, limits))
+    return [problem for problem in found if problem is not None]
 
 
 @dataclass(frozen=True)
@@ -172,12 +171,8 @@ class Shake(Step):
         return f"shaker: white noise {self.level:g} V RMS" if self.level else "shaker: off"
 
     def problems(self, limits: Limits) -> list[str]:
-        if self.level > limits.max_shaker_level:
-            return [
-                f"shaker level {self.level:g} V exceeds the rig's limit "
-                f"{limits.max_shaker_level:g} V"
-            ]
-        return []
+        problem = _limited("shaker", "level").problem(self.level, limits)
+        return [problem] if problem is not None else []
 
     def perform(self, session: Session) -> None:
         session.note(self.description)

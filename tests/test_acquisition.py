@@ -1,5 +1,6 @@
 """The acquisition pump: every block to every subscriber, in order, whoever else waits."""
 
+import re
 import threading
 import time
 
@@ -7,7 +8,7 @@ import h5py
 import numpy as np
 import pytest
 
-from drivers.interfaces import Block, Channel, DataLossError
+from drivers.interfaces import Block, Channel, DataLossError, InstrumentTimeout
 from labgyro.acquisition import Acquisition
 from labgyro.storage.schema import RunMetadata, RunStatus
 from labgyro.storage.writer import RunWriter, WriterBehindError
@@ -112,11 +113,82 @@ def test_collect_keeps_exactly_the_asked_samples():
     pump = Acquisition(CountingDAQ(), demand=lambda index: None)
     pump.start()
     pump.wait_until(15)
-    kept = pump.collect(23, 57)
-    pump.wait_until(57)
+    start, kept = pump.collect(34)
+    pump.wait_until(start + 34)
     data = kept()
     pump.stop()
-    np.testing.assert_array_equal(data[:, 0], np.arange(23, 57))
+    assert start >= 15  # at or after what was already handed on
+    np.testing.assert_array_equal(data[:, 0], np.arange(start, start + 34))
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_on_a_free_running_card_collect_never_misses_the_first_block(seed):
+    """A race, tried as one: the keeper subscribes while the pump hands blocks on, at a
+    seeded random moment; what it keeps starts at its first index and has no gap."""
+    rng = np.random.default_rng(seed)
+    pump = Acquisition(CountingDAQ(delay=0.0002))
+    pump.start()
+    try:
+        for _ in range(20):
+            time.sleep(rng.uniform(0.0, 0.002))
+            samples = int(rng.integers(1, 60))
+            start, kept = pump.collect(samples)
+            pump.wait_until(start + samples)
+            np.testing.assert_array_equal(kept()[:, 0], np.arange(start, start + samples))
+    finally:
+        pump.stop()
+
+
+def test_a_kept_array_shorter_than_asked_is_an_error_naming_the_gap():
+    pump = Acquisition(CountingDAQ(delay=0.0005))
+    pump.start()
+    start, kept = pump.collect(10_000)
+    pump.wait_until(start + 50)
+    pump.stop()
+    seen = pump.next_index - start
+    message = f"kept {seen} of the samples [{start}, {start + 10_000}) asked for: samples "
+    with pytest.raises(DataLossError, match=re.escape(f"{message}{start + seen} to 10000")):
+        kept()
+
+
+class StallingDAQ(CountingDAQ):
+    """A card that gives three blocks, then waits in its fourth read until ``let_go``;
+    ``fail`` makes that read fail then (a buffer overflowing as the pump stops)."""
+
+    def __init__(self, fail: bool) -> None:
+        super().__init__()
+        self.fail = fail
+        self.waiting, self.let_go = threading.Event(), threading.Event()
+
+    def read_block(self, timeout=None) -> Block:
+        if self.reads >= 3:
+            self.waiting.set()
+            self.let_go.wait()
+            if self.fail:
+                raise DataLossError(self.name, "read_block", "the buffer overflowed", "raise it")
+        return super().read_block(timeout)
+
+
+def test_a_pump_failure_while_stopping_is_raised_by_stop_not_dropped():
+    daq = StallingDAQ(fail=True)
+    pump = Acquisition(daq, release=daq.let_go.set)  # stopping ends the read in progress
+    pump.start()
+    assert daq.waiting.wait(5.0)
+    with pytest.raises(DataLossError, match="overflowed"):
+        pump.stop()
+    assert daq.stopped
+
+
+def test_stop_waits_a_bounded_time_and_says_what_it_waited_for(monkeypatch):
+    monkeypatch.setattr("labgyro.acquisition.STOP_TIMEOUT_S", 0.2)
+    daq = StallingDAQ(fail=False)  # nothing lets its fourth read go: a wedged driver
+    pump = Acquisition(daq)
+    pump.start()
+    assert daq.waiting.wait(5.0)
+    with pytest.raises(InstrumentTimeout, match=r"did not stop within 0\.2 s.*waiting for a block"):
+        pump.stop()
+    assert daq.stopped  # the DAQ is told to stop all the same
+    daq.let_go.set()
 
 
 def test_the_daqs_failure_reaches_the_waiter_and_the_daq_still_stops():

@@ -109,7 +109,7 @@ def run(args: argparse.Namespace) -> int:
     for parameter in protocol.parameters:
         if parameter.name in used:
             print(f"labgyro run: {measured_note(parameter, used[parameter.name])}", file=sys.stderr)
-    plan = dry_run(protocol, config, resolved)
+    plan = dry_run(protocol, config, resolved, rehearse=args.dry_run)  # a run rehearses it
     if args.dry_run:
         _print_plan(plan, config, args.json)
         return 0
@@ -200,7 +200,11 @@ def _pause_signals(control: Any):
 
 
 def _print_plan(plan: Any, config: Any, as_json: bool) -> None:
+    from protocols.rehearsal import bounds
+
     steps = [step.description for step in plan.steps]
+    rehearsal = plan.rehearsal
+    commanded = bounds(rehearsal, config.limits)
     if as_json:
         emit_json(
             {
@@ -210,6 +214,11 @@ def _print_plan(plan: Any, config: Any, as_json: bool) -> None:
                 "parameters": _shown_values(plan),
                 "steps": steps,
                 "duration_s": plan.duration_s,
+                "rehearsal": {
+                    "commands": len(rehearsal.commands),
+                    "bounds": commanded,
+                    "ended_early": rehearsal.ended_early,
+                },
             }
         )
         return
@@ -219,6 +228,14 @@ def _print_plan(plan: Any, config: Any, as_json: bool) -> None:
     )
     for number, step in enumerate(steps, start=1):
         print(f"  {number:3d}. {step}")
+    print(
+        f"rehearsed on a recording rig (simulated, no byte to the rig): "
+        f"{len(rehearsal.commands)} commands, each within the rig's limits"
+    )
+    for line in commanded:
+        print(f"  {line}")
+    if rehearsal.ended_early:
+        print(f"  {rehearsal.ended_early}")
 
 
 def _shown_values(plan: Any) -> dict[str, str]:

@@ -276,7 +276,8 @@ class ProtocolPanel(QtWidgets.QGroupBox):
         if problems or self.config is None:
             return None, problems
         try:
-            return dry_run(self.protocol, self.config, self.form.changed()), []
+            # The GUI thread checks what the steps declare; the run rehearses the plan.
+            return dry_run(self.protocol, self.config, self.form.changed(), rehearse=False), []
         except PlanError as error:
             return None, list(error.problems)
         except InputError as error:

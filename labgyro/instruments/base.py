@@ -8,18 +8,75 @@ parser and ``labgyro rig check`` know instruments only through their kinds
 (:mod:`labgyro.instruments`), so a new model is one module and its tests.
 """
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
 from drivers.interfaces import DAQ, FunctionGenerator, RateTable, Shaker
+from labgyro.instruments.commanded import (
+    Describe,
+    describe_any,
+    describe_generator,
+    describe_shaker,
+    describe_table,
+    fold_any,
+    fold_generator,
+    fold_shaker,
+    fold_table,
+)
 
 if TYPE_CHECKING:
     from drivers.interfaces import LinkEvent
     from drivers.transport import Exchange
+    from labgyro.ledger import Fold
     from labgyro.operator import Prompt
     from labgyro.rig_config import RigConfig
+
+
+@dataclass(frozen=True)
+class Limited:
+    """A quantity the rig's limits bound, found by the parameter name that carries it.
+
+    Any method of the role's instruments with a parameter called :attr:`parameter` is
+    checked before it is sent, whoever calls it: ``|value| <= limits.<key>``.
+
+    Attributes:
+        parameter: the parameter's name (``rate``, ``amplitude_vpp``), SI.
+        what: how a person calls it (``table rate``).
+        key: the :class:`~labgyro.rig_config.Limits` field that bounds it (``max_rate``).
+        unit: the unit messages use; ``degrees`` turns SI radians into degrees for it.
+    """
+
+    parameter: str
+    what: str
+    key: str
+    unit: str
+    degrees: bool = False
+
+    def problem(self, value: Any, limits: Any) -> str | None:
+        """Why ``value`` is refused under ``limits``, or None."""
+        if not isinstance(value, int | float) or isinstance(value, bool):
+            return None
+        bound = getattr(limits, self.key)
+        if math.isfinite(value) and abs(value) <= bound:
+            return None
+        shown = math.degrees if self.degrees else float
+        return (
+            f"{self.what} {shown(value):g} {self.unit} exceeds the rig's limit "
+            f"{shown(bound):g} {self.unit} (limits.{self.key})"
+        )
+
+
+def limit_problems(role: "Role", arguments: dict[str, Any], limits: Any) -> list[str]:
+    """Why a call with ``arguments`` (by parameter name) breaks ``limits``; empty if it does not."""
+    found = (
+        quantity.problem(arguments[quantity.parameter], limits)
+        for quantity in role.limited
+        if quantity.parameter in arguments
+    )
+    return [problem for problem in found if problem is not None]
 
 
 @dataclass(frozen=True)
@@ -31,17 +88,24 @@ class Role:
         section: its rig-file table and the Rig's attribute (``table``).
         label: how a person calls it (``rate table``).
         interface: the drivers.interfaces type its instruments implement.
-        energising: the interface's commands that can move or energise something: STOP's
-            latch refuses them before a byte is sent.
         default_model: the model of a rig-file section that names none.
+        fold, describe: how the ledger folds its commands into a commanded state, and
+            says that state in words (:mod:`labgyro.instruments.commanded`).
+        limited: the quantities the rig's limits bound in its instruments' calls.
+
+    What STOP's latch lets through is not listed here: each driver declares its reads
+    and energy-removing methods (:func:`drivers.interfaces.reads`), and every other
+    method is refused while STOP is latched.
     """
 
     name: str
     section: str
     label: str
     interface: type
-    energising: tuple[str, ...]
     default_model: str
+    fold: "Fold" = fold_any
+    describe: Describe = describe_any
+    limited: tuple[Limited, ...] = ()
 
 
 #: The rig's four roles, by section, in the order the safe state reaches them.
@@ -53,28 +117,40 @@ ROLES: dict[str, Role] = {
             "table",
             "rate table",
             RateTable,
-            ("servo_on", "set_profile_velocity", "jog", "move_relative", "move_absolute", "home"),
             "aerosmith-1291br",
+            fold_table,
+            describe_table,
+            (
+                Limited("rate", "table rate", "max_rate", "deg/s", degrees=True),
+                Limited("acceleration", "acceleration", "max_acceleration", "deg/s^2", True),
+            ),
         ),
         Role(
             "generator",
             "generator",
             "generator",
             FunctionGenerator,
-            (
-                "sine",
-                "set_amplitude",
-                "set_offset",
-                "set_function",
-                "linear_sweep",
-                "log_sweep",
-                "trigger",
-                "reset",
-            ),
             "ds345",
+            fold_generator,
+            describe_generator,
+            (
+                Limited("frequency", "excitation frequency", "max_excitation_frequency", "Hz"),
+                Limited("start", "sweep start", "max_excitation_frequency", "Hz"),
+                Limited("stop", "sweep stop", "max_excitation_frequency", "Hz"),
+                Limited("amplitude_vpp", "excitation amplitude", "max_excitation_vpp", "Vpp"),
+            ),
         ),
-        Role("shaker", "shaker", "shaker", Shaker, ("white_noise", "sine"), "kcf-pa5100"),
-        Role("daq", "daq", "DAQ", DAQ, (), "ni-daqmx"),
+        Role(
+            "shaker",
+            "shaker",
+            "shaker",
+            Shaker,
+            "kcf-pa5100",
+            fold_shaker,
+            describe_shaker,
+            (Limited("level", "shaker level", "max_shaker_level", "V"),),
+        ),
+        Role("daq", "daq", "DAQ", DAQ, "ni-daqmx"),
     )
 }
 

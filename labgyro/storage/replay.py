@@ -12,7 +12,15 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from drivers.interfaces import Block, Channel, InstrumentError, InstrumentTimeout, InterlockError
+from drivers.interfaces import (
+    Block,
+    Channel,
+    InstrumentError,
+    InstrumentTimeout,
+    InterlockError,
+    reads,
+    removes_energy,
+)
 from labgyro.errors import InputError
 from labgyro.storage.reader import RunReader
 
@@ -70,11 +78,13 @@ class ReplayDAQ:
         """The open run file (metadata, events, results of the replayed run)."""
         return self._reader
 
+    @reads
     def start(self) -> None:
         """Start replaying from the first stored sample, which becomes sample index 0."""
         self._next = 0
         self._started_at = self._clock()
 
+    @reads
     def read_block(self, timeout: float | None = None) -> Block:
         """The next block.
 
@@ -103,14 +113,17 @@ class ReplayDAQ:
         self._next = stop
         return Block(first, block.rate, block.channels, block.units, block.data)
 
+    @removes_energy
     def stop(self) -> None:
         """Stop replaying."""
         self._next = None
 
+    @removes_energy
     def safe_state(self) -> None:
         """Stopped is the DAQ's safe state."""
         self.stop()
 
+    @removes_energy
     def close(self) -> None:
         """Stop and close the run file."""
         self.stop()

@@ -104,8 +104,8 @@ def test_open_refuses_another_instrument_and_closes_the_port(scripted, monkeypat
         (lambda g: g.set_amplitude(2.5), setting(b"VOLT 2.5")),
         (lambda g: g.set_offset(-0.25), setting(b"VOLT:OFFS -0.25")),
         (lambda g: g.set_offset(-0.0), setting(b"VOLT:OFFS 0")),
-        (lambda g: g.set_output(True), setting(b"OUTP ON")),
-        (lambda g: g.set_output(False), setting(b"OUTP OFF")),
+        (lambda g: g.output_on(), setting(b"OUTP ON")),
+        (lambda g: g.output_off(), setting(b"OUTP OFF")),
         (lambda g: g.modulation_off(), setting(b"SWE:STAT OFF")),
         (lambda g: g.trigger(), setting(b"*TRG")),
     ],
@@ -253,37 +253,40 @@ def test_into_50_ohm_the_ranges_are_halved(scripted):
     generator(scripted(setting(b"VOLT 0.001")), load=50).set_amplitude(0.001)
 
 
-def test_safe_state_is_sweep_off_zero_offset_minimum_amplitude(scripted):
+def test_safe_state_is_minimum_amplitude_zero_offset_sweep_off_then_the_relay_open(scripted):
     script = [
-        *setting(b"SWE:STAT OFF"),
         *setting(b"OUTP:LOAD INF"),
-        *setting(b"VOLT:OFFS 0"),
         *setting(b"VOLT 0.002"),
+        *setting(b"VOLT:OFFS 0"),
+        *setting(b"SWE:STAT OFF"),
+        *setting(b"OUTP OFF"),
     ]
     generator(scripted(script)).safe_state()
 
 
 def test_a_failed_safe_state_is_reported_loudly_and_still_sends_the_rest(scripted):
     script = [
-        (b"SWE:STAT OFF\n", b""),
-        (b"SYST:ERR?\n", None),
         *setting(b"OUTP:LOAD INF"),
-        *setting(b"VOLT:OFFS 0"),
         *setting(b"VOLT 0.002", OUT_OF_RANGE),
         (b"SYST:ERR?\n", NO_ERROR),
+        *setting(b"VOLT:OFFS 0"),
+        *setting(b"SWE:STAT OFF"),
+        (b"OUTP OFF\n", b""),
+        (b"SYST:ERR?\n", None),
     ]
     with pytest.raises(SafeStateError, match="EXCITATION MAY STILL BE ON") as caught:
         generator(scripted(script)).safe_state()
-    assert isinstance(caught.value.__cause__, InstrumentTimeout)
-    assert '; VOLT 0.002: SYST:ERR? reports -222,"Data out of range"' in str(caught.value)
+    assert "OUTP OFF: no complete reply" in str(caught.value)
+    assert '(VOLT 0.002: SYST:ERR? reports -222,"Data out of range"' in str(caught.value)
 
 
 def test_close_and_with_block_reach_the_safe_state_and_close_the_port(scripted):
     script = [
-        *setting(b"SWE:STAT OFF"),
         *setting(b"OUTP:LOAD 50"),
-        *setting(b"VOLT:OFFS 0"),
         *setting(b"VOLT 0.001"),
+        *setting(b"VOLT:OFFS 0"),
+        *setting(b"SWE:STAT OFF"),
+        *setting(b"OUTP OFF"),
     ]
     port = scripted(script)
     with generator(port, load=50):
@@ -296,10 +299,11 @@ def test_after_a_reconnect_the_output_goes_to_minimum_before_the_frequency_retur
         *setting(b"FREQ 10.4"),
         (b"*IDN?\n", IDN),
         (b"SYST:ERR?\n", NO_ERROR),
-        *setting(b"SWE:STAT OFF"),
         *setting(b"OUTP:LOAD INF"),
-        *setting(b"VOLT:OFFS 0"),
         *setting(b"VOLT 0.002"),
+        *setting(b"VOLT:OFFS 0"),
+        *setting(b"SWE:STAT OFF"),
+        *setting(b"OUTP OFF"),
         *setting(b"FUNC SIN"),
         *setting(b"FREQ 10.4"),
     ]

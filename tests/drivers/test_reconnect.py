@@ -93,13 +93,16 @@ def test_a_table_link_lost_mid_jog_latches_stop_and_sends_sto_first(rig):
     drop_and_restore(rig, "rate_table", unplugged)
     position = next_use(table.position)  # the next command reopens the port
     sent = sent_on_the_reopened_port(rig, "Aerosmith")
-    assert sent[0] == "STO"
-    assert "MXV100" in sent and "ACL200" in sent
-    assert sent[-1] == "PPO"
-    assert not [c for c in sent if c.startswith(ENERGISING_TABLE)]
+    assert sent == ["STO", "PVE", "PPO"]  # while latched: the stop and reads, no limits
     assert math.isfinite(position)
     assert rate_planned(rig) == 0.0  # the STO reached the table
     assert rig.stop_latched  # still latched: only the operator releases STOP
+    assert table.settings_pending
+    rig.release_stop()  # the limits held back go out now, and nothing that moves
+    sent = sent_on_the_reopened_port(rig, "Aerosmith")
+    assert sent[3:] == ["MXV100", "ACL200"]
+    assert not [c for c in sent if c.startswith(ENERGISING_TABLE)]
+    assert not table.settings_pending
     # Lost first; on TCP the port "opens" while the link is down (the connection is then
     # closed by the far end), so a try during the drop may count as one more loss.
     links = [e.command for e in rig.events if e.command.startswith("link ")]

@@ -60,7 +60,7 @@ def test_the_field_shows_the_latest_measured_value_and_where_it_came_from(qtbot,
     tip = field.toolTip()
     assert SWEEP_FILE in tip and "2026-12-23T10:17:42Z" in tip and "frequency-sweep" in tip
     assert form.labels["drive_frequency"].toolTip() == tip
-    plan = dry_run(form.protocol, load_rig_config(None), form.changed())
+    plan = dry_run(form.protocol, load_rig_config(None), form.changed(), rehearse=False)
     assert plan.values["drive_frequency"] == pytest.approx(10.3981)
     form.show()
     PICTURE.parent.mkdir(parents=True, exist_ok=True)

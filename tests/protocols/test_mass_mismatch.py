@@ -230,7 +230,7 @@ def test_the_default_run_reproduces_the_model_for_every_point_and_mass(tmp_path)
     """The protocol's defaults: 9-11 Hz, 0.1 Hz coarse and 0.02 Hz fine, 6 points x 3 masses."""
     with build_rig(simulated_config()) as rig:
         protocol = get_protocol("mass-mismatch")
-        planned = dry_run(protocol, rig.config, {}).duration_s
+        planned = dry_run(protocol, rig.config, {}, rehearse=False).duration_s
         started, rig_started = time.perf_counter(), rig.world.time
         outcome = run_protocol(protocol, rig, {}, directory=tmp_path)
         wall, rig_s = time.perf_counter() - started, rig.world.time - rig_started
@@ -259,7 +259,7 @@ def test_the_default_run_reproduces_the_model_for_every_point_and_mass(tmp_path)
 
 
 def test_the_default_plan_is_checked_and_timed():
-    plan = dry_run(get_protocol("mass-mismatch"), simulated_config(), {})
+    plan = dry_run(get_protocol("mass-mismatch"), simulated_config(), {}, rehearse=False)
     curves = [s for s in plan.steps if type(s).__name__ == "SteppedSine"]
     assert len(curves) == 19
     assert curves[0].coarse == grid(9.0, 11.0, 0.1) and len(curves[0].coarse) == 21

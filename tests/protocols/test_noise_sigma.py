@@ -228,7 +228,7 @@ def test_impossible_plans_are_refused_before_anything_moves(given, expected):
 
 
 def test_the_default_plan_takes_under_four_minutes_of_rig_time():
-    plan = dry_run(PROTOCOL, simulated_config(), {})
+    plan = dry_run(PROTOCOL, simulated_config(), {}, rehearse=False)
     # per rate: ramp + 30 s settle + 2 x 2.1 s records + 10 s shaker settle
     assert 5 * 44 < plan.duration_s < 5 * 45
 

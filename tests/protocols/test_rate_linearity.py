@@ -179,7 +179,7 @@ def test_a_settle_too_short_leaves_a_transient_error(tmp_path):
 
 
 def test_the_dry_run_lists_every_rate_and_the_rig_time():
-    plan = dry_run(get_protocol("rate-linearity"), simulated_config(), {})
+    plan = dry_run(get_protocol("rate-linearity"), simulated_config(), {}, rehearse=False)
     jogs = [s for s in plan.steps if type(s).__name__ == "Jog"]
     assert [round(math.degrees(s.rate), 6) for s in jogs] == DEFAULT_RATES_DEG_S
     # 11 x (20 s settle + 10 s record) plus the ramps at 360 deg/s^2 up and down

@@ -298,10 +298,10 @@ def test_a_point_mass_turns_the_axis_and_its_quadrature_error_is_rejected(tmp_pa
 
 
 def test_the_plan_and_its_duration():
-    plan = dry_run(get_protocol("rate-output"), simulated_config(), PLAN)
+    plan = dry_run(get_protocol("rate-output"), simulated_config(), PLAN, rehearse=False)
     ramps = (3.0 + 4 * 1.5 + 3.0) / 360.0  # deg/s over the 360 deg/s^2 limit
     assert plan.duration_s == pytest.approx(25 + 6 * 25 + 5 * 10 + 300 + ramps)
-    default = dry_run(get_protocol("rate-output"), simulated_config(), {})
+    default = dry_run(get_protocol("rate-output"), simulated_config(), {}, rehearse=False)
     assert default.values["drive_frequency"] == 10.4
     assert default.values["amplitude"] == 1.0
 

@@ -346,7 +346,7 @@ def test_invalid_parameters_are_refused_before_anything_moves(rig, tmp_path, giv
 
 
 def test_the_dry_run_lists_every_step_and_its_duration():
-    plan = dry_run(STARTUP, simulated_config(), {})
+    plan = dry_run(STARTUP, simulated_config(), {}, rehearse=False)
     descriptions = [step.description for step in plan.steps]
     assert descriptions[-5].startswith("table: SRV1 (servo on), MXV 500 deg/s, VEL 50 deg/s")
     assert sum(d.startswith("operator: ") for d in descriptions) == 12

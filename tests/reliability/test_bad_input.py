@@ -205,7 +205,7 @@ def _dry_run_checked(protocol, parameter, given) -> None:
         _count("protocol parameters", "clear error")
         return
     try:
-        plan = dry_run(protocol, SIMULATED, {parameter.name: given})
+        plan = dry_run(protocol, SIMULATED, {parameter.name: given}, rehearse=False)
     except InputError as refused:  # a good value, a refused plan (a step, or two values)
         if isinstance(refused, PlanError):
             assert str(refused).startswith(f"dry run of {protocol.name} refused the plan")
