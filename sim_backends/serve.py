@@ -22,8 +22,7 @@ import select
 import socket
 import threading
 import time
-import tty
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -55,22 +54,27 @@ def wire_number(text: str, command: str) -> float:
 class LineSimulator(abc.ABC):
     """A byte simulator of a line-oriented instrument: complete commands in, reply bytes out.
 
-    :meth:`feed` buffers partial input; each command ends at ``terminator`` (stray CR or LF
-    around it are dropped) and is answered by :meth:`respond`. ``frame_bytes`` are the
-    bytes of the framing (terminators, prompt), which a garbling fault leaves intact.
+    :meth:`feed` buffers partial input; each command ends at ``terminator``, or at any one
+    of several (stray CR or LF around it are dropped), and is answered by :meth:`respond`.
+    ``frame_bytes`` are the bytes of the framing (terminators, prompt), which a garbling
+    fault leaves intact.
     """
 
     #: Byte values that frame a reply (kept by the garbling fault).
     frame_bytes: bytes = b"\r\n"
 
-    def __init__(self, terminator: bytes) -> None:
-        self._terminator = terminator
+    def __init__(self, terminator: bytes | Sequence[bytes]) -> None:
+        ends = [terminator] if isinstance(terminator, bytes) else list(terminator)
+        if not ends or not all(ends):
+            raise InputError(f"command terminators {ends!r} must be at least one, none empty")
+        longest_first = sorted(ends, key=len, reverse=True)
+        self._ends = re.compile(b"|".join(re.escape(end) for end in longest_first))
         self._pending = b""
 
     def feed(self, data: bytes) -> bytes:
         """Take ``data`` off the wire; the reply bytes to every command it completes."""
         self._pending += data
-        *commands, self._pending = self._pending.split(self._terminator)
+        *commands, self._pending = self._ends.split(self._pending)
         return b"".join(self.respond(raw.strip(b"\r\n")) for raw in commands)
 
     @abc.abstractmethod
@@ -162,6 +166,8 @@ class PtyServer(LinkServer):
         return str(self.link_path) if self.link_path is not None else self._path
 
     def _open(self) -> None:
+        import tty  # POSIX only: imported where a pseudo-terminal is opened
+
         master, slave = os.openpty()
         tty.setraw(slave)
         self._master, self._slave, self._path = master, slave, os.ttyname(slave)
