@@ -262,6 +262,8 @@ class DS345Setup:
         modulation: MENA, 0 or 1. modulation_type: MTYP, 0-5.
         modulation_waveform: MDWF, 0-6. sweep_start, sweep_stop: STFR, SPFR, Hz.
         sweep_rate: RATE, Hz. trigger_source: TSRC, 0-4. trigger_rate: TRAT, Hz.
+        am_depth: DPTH, %. fm_span: FDEV, Hz. pm_span: PDEV, deg. burst_count: BCNT,
+            cycles (the settings of MTYP 2-5, which the world does not play).
     """
 
     frequency: float = 1e3
@@ -279,6 +281,10 @@ class DS345Setup:
     sweep_rate: float = 1.0
     trigger_source: int = 0
     trigger_rate: float = 1.0
+    am_depth: float = 100.0
+    fm_span: float = 100.0
+    pm_span: float = 90.0
+    burst_count: int = 1
 
 
 @dataclass(frozen=True)
@@ -288,9 +294,11 @@ class DS345Wire:
     Each is a field so that a simulator variant can differ from the driver's guess.
 
     Attributes:
-        terminator: ends a command: LF [drivers] (a CR before it is dropped).
-        reply_terminator: ends a query's reply: CR [the sibling DS360's manual, RS-232;
-            INSTRUMENTS.md: CR or LF].
+        terminators: a command ends at any of these: LF or CR on RS-232 [the sibling
+            DS360's manual] (so a CR LF ends it and an empty one); GPIB's EOI has no byte
+            on a serial or TCP link, so a GPIB-style link's adapter must end with LF.
+        reply_terminator: ends each query's reply: CR on RS-232, LF on GPIB [the DS360's
+            manual].
         separator: between commands on one line: ``;`` [the DS360's manual].
         identity: the ``*IDN?`` reply (maker, model, serial, version [drivers]; the serial
             and version are [unknown]).
@@ -305,10 +313,17 @@ class DS345Wire:
         max_phase: PHSE range 0 to this, deg [unknown: 7199.999].
         min_rate, max_rate: RATE and TRAT range, Hz: 1 mHz to 10 kHz [drivers; for TRAT
             unknown].
+        min_am_depth: DPTH range from this to 100 % [recalled from the manual,
+            unconfirmed: -100, a negative depth being double sideband suppressed carrier].
+        max_fm_span: FDEV range 0 to this, Hz [unknown: the frequency range, 30.2 MHz].
+        max_pm_span: PDEV range 0 to this, deg [unknown: 7199.999, as PHSE].
+        max_burst_count: BCNT range 1 to this [recalled from the manual: 30000].
+        event_enable: ``*ESE``'s value at power-on [unknown: 255, every event in the
+            status byte's bit 5; IEEE 488.2 would clear it when ``*PSC`` is 1].
         reset: the set-up ``*RST`` restores.
     """
 
-    terminator: bytes = b"\n"
+    terminators: tuple[bytes, ...] = (b"\n", b"\r")
     reply_terminator: bytes = b"\r"
     separator: str = ";"
     identity: str = "StanfordResearchSystems,DS345,00000,sim"
@@ -322,6 +337,11 @@ class DS345Wire:
     max_phase: float = 7199.999
     min_rate: float = 1e-3
     max_rate: float = 10e3
+    min_am_depth: float = -100.0
+    max_fm_span: float = 30.2e6
+    max_pm_span: float = 7199.999
+    max_burst_count: int = 30000
+    event_enable: int = 255
     reset: DS345Setup = field(default_factory=DS345Setup)
 
 

@@ -1,14 +1,18 @@
 """Byte simulator of the SRS DS345 function generator, written from INSTRUMENTS.md.
 
 Framing, identity and ranges are :class:`~sim_backends.config.DS345Wire`'s: a command
-ends with LF (a CR before it is dropped), several may share a line separated by ``;``;
-a query's reply ends with CR; settings are silent. Mnemonics are case-insensitive
-[the DS360's manual] and the argument follows after an optional space [unknown].
+ends with LF or CR (RS-232, the DS360's manual; nothing runs before one arrives), several
+may share a line separated by ``;``; each query's reply ends with CR, one reply per
+query of the line; settings are silent. Mnemonics are case-insensitive [the DS360's
+manual] and the argument follows after an optional space [unknown].
 Numbers are taken in every decimal form (``10.4``, ``10.400000``, ``1.000000e+03``) and
 replied with ``reply_decimals`` decimals. Units at the wire: Hz, deg, V; amplitudes
 ``VP`` (V peak-to-peak), ``VR`` (V RMS) and ``DB`` (dBm into 50 ohm), converted as for
 a sine whatever the waveform [unknown]; a bare ``AMPL x`` is in VP [unknown].
 
+Status [manual, IEEE 488.2]: ``*ESE`` enables standard events into the status byte's
+bit 5, ``*SRE`` the status byte's bits into bit 6 (RQS/MSS), ``DENA`` the DDS status
+register (``STAT?``, always 0 here) into bit 3; ``*PSC`` is stored (there is no power cycle).
 Errors set bits of the standard event register, read (and cleared) by ``*ESR?``: a
 command INSTRUMENTS.md does not list, a query or setting form it lacks, or a malformed
 argument set bit 5 (command error); a value outside the ranges, or what the world does
@@ -36,8 +40,9 @@ from sim_backends.world import SweepKind, World
 
 #: Standard event register bits: execution error, command error [the DS360's, by analogy].
 EXECUTION_ERROR, COMMAND_ERROR = 1 << 4, 1 << 5
-#: Serial-poll status byte bits [manual]: sweep done, modulation enabled, ESB.
-SWEEP_DONE, MODULATION_ENABLED, EVENT_SUMMARY = 1 << 0, 1 << 1, 1 << 5
+#: Serial-poll status byte bits [manual]: sweep done, modulation enabled, ESB, RQS.
+SWEEP_DONE, MODULATION_ENABLED = 1 << 0, 1 << 1
+EVENT_SUMMARY, SERVICE_REQUEST = 1 << 5, 1 << 6
 #: Peak-to-peak over RMS volts of a sine; the load of the dBm unit, ohm.
 SINE_CREST, LOAD_OHM = 2.0 * math.sqrt(2.0), 50.0
 UNITS = ("VP", "VR", "DB")
@@ -106,10 +111,13 @@ class DS345Simulator(LineSimulator):
 
     def __init__(self, world: World, wire: DS345Wire | None = None) -> None:
         self.wire = wire = wire or DS345Wire()
-        super().__init__(wire.terminator)
+        super().__init__(wire.terminators)
         self.frame_bytes = wire.reply_terminator
         self.world = world
         self.event_status = 0
+        #: The status enables and the controls of unknown meaning, by mnemonic.
+        self.registers = {"*ESE": wire.event_enable, "*SRE": 0, "*PSC": 1, "DENA": 0}
+        self.registers |= {"ATTL": 0, "AECL": 0}
         self._setup = wire.reset
         self._saved: dict[int, DS345Setup] = {}
         frequencies = (wire.min_frequency, wire.max_frequency)
@@ -122,6 +130,9 @@ class DS345Simulator(LineSimulator):
             "phase": (0.0, wire.max_phase),
             "sweep_rate": rates,
             "trigger_rate": rates,
+            "am_depth": (wire.min_am_depth, 100.0),
+            "fm_span": (0.0, wire.max_fm_span),
+            "pm_span": (0.0, wire.max_pm_span),
         }
         numbers = {
             "FREQ": "frequency",
@@ -130,7 +141,13 @@ class DS345Simulator(LineSimulator):
             "STFR": "sweep_start",
             "SPFR": "sweep_stop",
             "TRAT": "trigger_rate",
+            "DPTH": "am_depth",
+            "FDEV": "fm_span",
+            "PDEV": "pm_span",
         }
+        #: Registers and their number of values (``*ESE`` 0-255 ...) [IEEE 488.2; ATTL and
+        #: AECL unknown: 0 or 1].
+        registers = {"*ESE": 256, "*SRE": 256, "*PSC": 2, "DENA": 256, "ATTL": 2, "AECL": 2}
         choices = {
             "FUNC": ("function", 6),
             "INVT": ("inverted", 2),
@@ -146,6 +163,11 @@ class DS345Simulator(LineSimulator):
                 m: (self._choice(m, name, count), self._field(name))
                 for m, (name, count) in choices.items()
             },
+            **{
+                m: (self._set_register(m, count), self._register_value(m))
+                for m, count in registers.items()
+            },
+            "BCNT": (self._set_burst_count, self._field("burst_count")),
             "AMPL": (self._set_amplitude, self._amplitude),
             "RATE": (self._set_rate, self._field("sweep_rate")),
             "SPCF": (self._set_centre, self._plain(lambda s: (s.sweep_start + s.sweep_stop) / 2)),
@@ -288,6 +310,19 @@ class DS345Simulator(LineSimulator):
         centre = (setup.sweep_start + setup.sweep_stop) / 2
         self._change(sweep_start=centre - span / 2, sweep_stop=centre + span / 2)
 
+    def _set_burst_count(self, argument: str) -> None:
+        """``BCNT i``: cycles per burst, 1 to ``wire.max_burst_count``."""
+        count = self._integer(argument, "BCNT", self.wire.max_burst_count + 1)
+        if count < 1:
+            raise ExecutionError(f"BCNT {argument}: not in 1-{self.wire.max_burst_count}")
+        self._change(burst_count=count)
+
+    def _set_register(self, mnemonic: str, count: int) -> Setter:
+        def set_register(argument: str) -> None:
+            self.registers[mnemonic] = self._integer(argument, mnemonic, count)
+
+        return set_register
+
     def _trigger(self) -> None:
         with _world_refusal():
             self.world.generator.trigger()
@@ -349,16 +384,20 @@ class DS345Simulator(LineSimulator):
 
         return query
 
+    def _register_value(self, mnemonic: str) -> Query:
+        return self._plain(lambda _: self.registers[mnemonic])
+
     def _status_byte(self) -> int:
-        """Bits 0 sweep done, 1 modulation enabled, 5 an event bit set (no ``*ESE``: all
-        enabled); 2 user SRQ, 3 DDS (``STAT?``), 4 message available, 6 RQS and 7 no
-        command are never set [unknown]."""
-        generator = self.world.generator
-        return (
+        """Bits 0 sweep done, 1 modulation enabled, 3 an enabled DDS status bit (``DENA``;
+        ``STAT?`` is 0: never), 5 an event bit enabled by ``*ESE``, 6 a bit enabled by
+        ``*SRE``; 2 user SRQ, 4 message available and 7 no command are never set [unknown]."""
+        generator, registers = self.world.generator, self.registers
+        byte = (
             SWEEP_DONE * generator.sweep_done
             | MODULATION_ENABLED * (generator.sweep is not None)
-            | EVENT_SUMMARY * bool(self.event_status)
+            | EVENT_SUMMARY * bool(self.event_status & registers["*ESE"])
         )
+        return byte | SERVICE_REQUEST * bool(byte & registers["*SRE"])
 
     # -- checks ---------------------------------------------------------------------------
 

@@ -4,6 +4,7 @@ The driver's guesses (its amplitude floor, whether 0 V is taken, its terminators
 keys of ``[generator]``; the simulator's own are ``[simulation.generator]``.
 """
 
+import math
 from dataclasses import asdict, dataclass, replace
 from typing import TYPE_CHECKING, Any
 
@@ -51,20 +52,28 @@ class SimulatedGeneratorConfig:
     """The simulated DS345's own quirks, independent of the driver's guesses.
 
     Attributes:
-        terminator: ends a command it takes.
-        reply_terminator: ends its replies.
+        terminators: a command it takes ends at any of these (RS-232: LF or CR).
+        reply_terminator: ends each of its replies (RS-232: CR; GPIB: LF).
         identity: its ``*IDN?`` reply.
         min_amplitude: its amplitude floor, V peak-to-peak.
         zero_amplitude_allowed: takes ``AMPL 0VP``.
         max_output: its largest |offset| + amplitude / 2, V.
+        min_am_depth: its smallest ``DPTH``, % (up to 100).
+        max_fm_span: its largest ``FDEV``, Hz.
+        max_pm_span: its largest ``PDEV``, rad.
+        max_burst_count: its largest ``BCNT``.
     """
 
-    terminator: bytes = b"\n"
+    terminators: tuple[bytes, ...] = (b"\n", b"\r")
     reply_terminator: bytes = b"\r"
     identity: str = "StanfordResearchSystems,DS345,00000,sim"
     min_amplitude: float = 0.01
     zero_amplitude_allowed: bool = False
     max_output: float = 5.0
+    min_am_depth: float = -100.0
+    max_fm_span: float = 30.2e6
+    max_pm_span: float = math.radians(7199.999)
+    max_burst_count: int = 30000
 
 
 SCHEMA = {
@@ -77,12 +86,16 @@ SCHEMA = {
     "max_output": "voltage",
 }
 SIMULATED_SCHEMA = {
-    "terminator": "bytes",
+    "terminators": "byte-strings",
     "reply_terminator": "bytes",
     "identity": "str",
     "min_amplitude": "voltage",
     "zero_amplitude_allowed": "bool",
     "max_output": "voltage",
+    "min_am_depth": "float",
+    "max_fm_span": "frequency",
+    "max_pm_span": "angle",
+    "max_burst_count": "int",
 }
 
 
@@ -100,8 +113,17 @@ def generator_config(reader: Any, values: dict[str, Any]) -> GeneratorConfig:
 def simulated_generator_config(reader: Any, values: dict[str, Any]) -> SimulatedGeneratorConfig:
     """``[simulation.generator]`` read and validated."""
     config = SimulatedGeneratorConfig(**values)
+    if not config.terminators:
+        raise reader.fail("simulation.generator.terminators must name at least one terminator")
     reader.positive("simulation.generator.min_amplitude", config.min_amplitude)
     reader.positive("simulation.generator.max_output", config.max_output)
+    if not -100.0 <= config.min_am_depth <= 100.0:
+        raise reader.fail(
+            f"simulation.generator.min_am_depth {config.min_am_depth!r} must be in -100 to 100 %"
+        )
+    reader.positive("simulation.generator.max_fm_span", config.max_fm_span)
+    reader.positive("simulation.generator.max_pm_span", config.max_pm_span)
+    reader.positive("simulation.generator.max_burst_count", config.max_burst_count)
     return config
 
 
@@ -141,7 +163,9 @@ def generator_simulator(world: Any, config: "RigConfig") -> Any:
     from sim_backends.ds345_sim import DS345Simulator
 
     quirks = asdict(config.simulation.generator)
-    return DS345Simulator(world, DS345Wire(min_amplitude_vpp=quirks.pop("min_amplitude"), **quirks))
+    quirks["min_amplitude_vpp"] = quirks.pop("min_amplitude")
+    quirks["max_pm_span"] = math.degrees(quirks["max_pm_span"])
+    return DS345Simulator(world, DS345Wire(**quirks))
 
 
 def world_generator(config: "RigConfig") -> dict[str, Any]:

@@ -97,7 +97,7 @@ CASES = [
         id="table-signed",
     ),
     pytest.param(
-        {"generator": {"terminator": b"\r"}},
+        {"generator": {"terminators": (b"\r",)}},
         _generator_frequency,
         InstrumentTimeout,
         "[generator]",

@@ -122,7 +122,7 @@ MISMATCHES = [
         id="table-fault-bit",
     ),
     pytest.param(
-        {"generator": {"terminator": b"\r"}}, {"generator.terminator": "\r\n"}, id="ds345-CR"
+        {"generator": {"terminators": (b"\r",)}}, {"generator.terminator": "\r\n"}, id="ds345-CR"
     ),
     pytest.param(
         {"generator": {"reply_terminator": b";"}},
