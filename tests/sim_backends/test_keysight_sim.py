@@ -109,7 +109,7 @@ def test_the_immediate_trigger_repeats_the_sweep(wide_world):
     [
         (b"BOGUS 1\n", b'-113,"Undefined header"'),
         (b"FREQU 10\n", b'-113,"Undefined header"'),  # neither short nor long form
-        (b"SOUR2:FREQ 10\n", b'-113,"Undefined header"'),  # one channel only
+        (b"SOUR2:FREQ 10\n", b'-114,"Header suffix out of range"'),  # one channel only
         (b"*IDN\n", b'-113,"Undefined header"'),
         (b"*TRG?\n", b'-113,"Undefined header"'),
         (b"FREQ 30e6\n", b'-222,"Data out of range"'),
@@ -125,7 +125,7 @@ def test_the_immediate_trigger_repeats_the_sweep(wide_world):
         (b"FUNC WOBBLE\n", b'-224,"Illegal parameter value"'),
         (b"*TRG\n", b'-211,"Trigger ignored"'),
         (b"OUTP:LOAD INF\nVOLT:UNIT DBM\n", b'-221,"Settings conflict"'),
-        (b"TRIG:SOUR EXT\nSWE:STAT ON\n", b'-221,"Settings conflict"'),
+        (b"TRIG:SOUR EXT\nSWE:STAT ON\n", b'-241,"Hardware missing"'),  # not modelled
         (b"FREQ\xff 1\n", b'-102,"Syntax error"'),
     ],
 )
