@@ -1,9 +1,10 @@
 """``labgyro sim``: the simulated rig's true parameters, and the rig served to real drivers.
 
 ``labgyro sim info [--rate RATE] [--json]`` prints what the model knows (World.truth).
-``labgyro sim serve [--pty | --tcp PORT] [--speed X]`` serves the rate table (1291BR)
-and the generator (DS345) on pseudo-terminals or 127.0.0.1 TCP ports, the world in real
-time times X, prints ``NAME ADDRESS`` per instrument and serves until interrupted.
+``labgyro sim serve [--rig FILE] [--pty | --tcp PORT] [--speed X]`` serves every serial
+instrument the rig file configures (the simulated rig's rate table and DS345 by default;
+a 33500 where the file names one) on pseudo-terminals or 127.0.0.1 TCP ports, the world
+in real time times X, prints ``NAME ADDRESS`` per instrument and serves until interrupted.
 ``labgyro sim calibrate RUN.h5|VALUES.toml ... --out RIG.toml`` fits the simulated ring to
 measured runs or printed values (:mod:`labgyro.calibration`) and writes a rig file.
 """
@@ -29,7 +30,6 @@ from labgyro.commands import emit_json, quantity
 from labgyro.errors import InputError
 from labgyro.rig_config import DEFAULT_RIG, load_rig_config, parse_rig_config
 from sim_backends.faults import apply_fault_command
-from sim_backends.serve import serve_rig
 from sim_backends.world import Truth, World
 
 
@@ -56,14 +56,29 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     info.set_defaults(handler=run_info)
     serve = actions.add_parser(
         "serve",
-        help="serve the simulated rate table and generator until interrupted",
-        description="Serve the 1291BR and DS345 simulators for the real drivers; prints one "
-        "'NAME ADDRESS' line per instrument (the table on PORT, the generator on PORT+1 "
-        "with --tcp), then serves until Ctrl-C.",
+        help="serve the rig file's simulated serial instruments until interrupted",
+        description="Serve the byte simulator of every serial instrument the rig file "
+        "configures (by default the simulated rig's 1291BR and DS345), to our drivers or "
+        "anyone's; prints one 'NAME ADDRESS' line per instrument (with --tcp, the "
+        "instruments the file names on PORT, PORT+1, ... in its order, then the others), "
+        "then serves until Ctrl-C.",
+    )
+    serve.add_argument(
+        "--rig",
+        type=Path,
+        default=None,
+        help="the rig file whose instruments and [simulation] quirks to serve "
+        "(default: the simulated rig)",
     )
     link = serve.add_mutually_exclusive_group()
-    link.add_argument("--pty", action="store_true", help="pseudo-terminals (POSIX; the default)")
-    link.add_argument("--tcp", type=int, metavar="PORT", help="TCP ports PORT, PORT+1 on 127.0.0.1")
+    link.add_argument(
+        "--pty",
+        action="store_true",
+        help="pseudo-terminals (POSIX; the default unless the rig file's [simulation] link is tcp)",
+    )
+    link.add_argument(
+        "--tcp", type=int, metavar="PORT", help="TCP ports PORT, PORT+1, ... on 127.0.0.1"
+    )
     serve.add_argument(
         "--speed",
         type=quantity("dimensionless"),
@@ -254,13 +269,17 @@ def run_serve(args: argparse.Namespace, stop: threading.Event | None = None) -> 
     """Serve until Ctrl-C (or until ``stop`` is set); exit status 0."""
     if not (math.isfinite(args.speed) and args.speed > 0.0):
         raise InputError(f"--speed {args.speed!r} must be > 0")
-    if args.tcp is not None and not 0 <= args.tcp <= 65534:
-        raise InputError(f"--tcp {args.tcp}: the ports PORT and PORT+1 must be in 0-65535")
-    if args.tcp is None and not hasattr(os, "openpty"):
+    from labgyro.served_rig import serve_rig_file  # the rig's instruments, loaded when served
+
+    config = load_rig_config(args.rig)
+    tcp = args.tcp
+    if tcp is None and not args.pty and config.simulation.link == "tcp":
+        tcp = 0
+    if tcp is None and not hasattr(os, "openpty"):
         raise InputError("pseudo-terminals need a POSIX system: use --tcp PORT")
     stop = stop or threading.Event()
     try:
-        with serve_rig(World(), tcp_port=args.tcp, speed=args.speed) as rig:
+        with serve_rig_file(config, tcp_port=tcp, speed=args.speed) as rig:
             for name, address in rig.addresses.items():
                 print(f"{name} {address}", flush=True)
             if args.faults:
