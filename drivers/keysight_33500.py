@@ -262,7 +262,10 @@ class Keysight33500(SerialInstrument):
 
     @removes_energy
     def safe_state(self) -> None:
-        """The load setting, minimum amplitude, zero offset, sweep off, then the output relay open.
+        """The load, minimum amplitude, zero offset, sweep, burst and modulation off, relay open.
+
+        Our driver only ever sets a sweep; another program or the front panel may have
+        left a burst, AM, FM or PM on, so the safe state ends every one the 33500 has.
 
         Every one is sent even when an earlier one fails: a lost or garbled reply does
         not mean the setting did not act, and the minimum amplitude matters most. The
@@ -277,6 +280,10 @@ class Keysight33500(SerialInstrument):
                     f"VOLT {number(minimum)}",
                     "VOLT:OFFS 0",
                     "SWE:STAT OFF",
+                    "BURS:STAT OFF",
+                    "AM:STAT OFF",
+                    "FM:STAT OFF",
+                    "PM:STAT OFF",
                     "OUTP OFF",
                 )
             ),

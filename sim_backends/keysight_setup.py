@@ -63,6 +63,8 @@ class Keysight33500Setup:
         burst: BURS:STAT (off). burst_mode: BURS:MODE (TRIG). burst_cycles: BURS:NCYC
             (1; math.inf: INF). burst_period: BURS:INT:PER, s (10 ms). burst_phase:
             BURS:PHAS, deg (0). gate_polarity: BURS:GATE:POL (NORM).
+        am, fm, pm: AM:STAT, FM:STAT, PM:STAT, the modulations (off); stored, and the
+            world cannot play one that is on.
         sweep: SWE:STAT (off). start, stop: FREQ:STAR, FREQ:STOP, Hz (100 Hz, 1 kHz
             [guess]). spacing: SWE:SPAC (LIN). sweep_time: SWE:TIME, s (1). hold_time,
             return_time: SWE:HTIM, SWE:RTIM, s (0).
@@ -95,6 +97,9 @@ class Keysight33500Setup:
     burst_period: float = 0.01
     burst_phase: float = 0.0
     gate_polarity: str = "NORM"
+    am: bool = False
+    fm: bool = False
+    pm: bool = False
     sweep: bool = False
     start: float = 100.0
     stop: float = 1e3
@@ -245,6 +250,9 @@ FIELDS: tuple[tuple[str, str, object], ...] = (
     ("[SOURce]:BURSt:INTernal:PERiod", "burst_period", None),
     ("[SOURce]:BURSt:PHASe", "burst_phase", None),
     ("[SOURce]:BURSt:GATE:POLarity", "gate_polarity", POLARITIES),
+    ("[SOURce]:AM:STATe", "am", bool),
+    ("[SOURce]:FM:STATe", "fm", bool),
+    ("[SOURce]:PM:STATe", "pm", bool),
     ("[SOURce]:SWEep:STATe", "sweep", bool),
     ("[SOURce]:SWEep:SPACing", "spacing", SPACINGS),
     ("[SOURce]:SWEep:TIME", "sweep_time", None),

@@ -22,9 +22,10 @@ amplifier, so it gets the open-circuit voltage, shown x (R + 50) / R. ``OUTP OFF
 power-on state) puts the world's generator at its own minimum amplitude and zero offset.
 ``SWE:STAT ON`` sets the world's sweep from ``FREQ:STAR``, ``FREQ:STOP``, ``SWE:SPAC`` and
 ``SWE:TIME`` (rate = 1 / time); trigger source ``IMM`` repeats it back to back, ``BUS``
-runs one per ``*TRG``. What the world cannot play (a burst; a sweep with a hold or return
-time, or on ``EXT`` or ``TIM`` triggers) is ``wire.unmodelled`` (-241 "Hardware missing",
-as a unit without the option) and changes nothing.
+runs one per ``*TRG``. What the world cannot play (a burst, AM, FM or PM; a sweep with a
+hold or return time, or on ``EXT`` or ``TIM`` triggers) is ``wire.unmodelled`` (-241
+"Hardware missing", as a unit without the option) and changes nothing; switching any of
+them off is taken.
 """
 
 import math
@@ -432,7 +433,7 @@ class Keysight33500Simulator(ScpiInstrument):
         """What the world's generator outputs for ``setup``: frequency, Vpp and offset at
         the amplifier's input, and the sweep (kind, start, stop, rate, repeating) or None;
         ``wire.unmodelled`` for what the world cannot play."""
-        if setup.burst:
+        if setup.burst or setup.am or setup.fm or setup.pm:
             raise ScpiError(self.wire.unmodelled)
         if setup.output:
             emf = self._emf_factor(setup.load)

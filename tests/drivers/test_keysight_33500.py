@@ -32,6 +32,17 @@ NO_ERROR = b'+0,"No error"\n'
 OUT_OF_RANGE = b'-222,"Data out of range"\n'
 
 
+#: What the safe state sends after the sweep: burst, AM, FM and PM off, each checked.
+MODULATIONS_OFF = [
+    pair
+    for command in (b"BURS:STAT OFF", b"AM:STAT OFF", b"FM:STAT OFF", b"PM:STAT OFF")
+    for pair in (
+        (command + b"\n", b""),
+        (b"SYST:ERR?\n", b'+0,"No error"\n'),
+    )
+]
+
+
 def generator(port, **settings) -> Keysight33500:
     line = LineSettings(write_terminator=b"\n", read_terminators=(b"\n",), timeout=0.1)
     return Keysight33500(port, Keysight33500Settings(line=line, **settings))
@@ -259,6 +270,7 @@ def test_safe_state_is_minimum_amplitude_zero_offset_sweep_off_then_the_relay_op
         *setting(b"VOLT 0.002"),
         *setting(b"VOLT:OFFS 0"),
         *setting(b"SWE:STAT OFF"),
+        *MODULATIONS_OFF,
         *setting(b"OUTP OFF"),
     ]
     generator(scripted(script)).safe_state()
@@ -271,6 +283,7 @@ def test_a_failed_safe_state_is_reported_loudly_and_still_sends_the_rest(scripte
         (b"SYST:ERR?\n", NO_ERROR),
         *setting(b"VOLT:OFFS 0"),
         *setting(b"SWE:STAT OFF"),
+        *MODULATIONS_OFF,
         (b"OUTP OFF\n", b""),
         (b"SYST:ERR?\n", None),
     ]
@@ -286,6 +299,7 @@ def test_close_and_with_block_reach_the_safe_state_and_close_the_port(scripted):
         *setting(b"VOLT 0.001"),
         *setting(b"VOLT:OFFS 0"),
         *setting(b"SWE:STAT OFF"),
+        *MODULATIONS_OFF,
         *setting(b"OUTP OFF"),
     ]
     port = scripted(script)
@@ -303,6 +317,7 @@ def test_after_a_reconnect_the_output_goes_to_minimum_before_the_frequency_retur
         *setting(b"VOLT 0.002"),
         *setting(b"VOLT:OFFS 0"),
         *setting(b"SWE:STAT OFF"),
+        *MODULATIONS_OFF,
         *setting(b"OUTP OFF"),
         *setting(b"FUNC SIN"),
         *setting(b"FREQ 10.4"),

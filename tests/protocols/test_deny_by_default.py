@@ -49,9 +49,9 @@ ALLOWED_WHILE_LATCHED = {
     "rate_table": re.compile(r"^(STO|SRV0|PPO|PVE|STA|MCO\s*[-+\d.]*)$"),
     # DS345: any query; modulation off; zero offset; the amplitude at its 10 mVpp floor.
     "generator-ds345": re.compile(r"^(.*\?|MENA\s*0|OFFS\s*0|AMPL\s*0?\.01VP)$"),
-    # 33500: any query; sweep off; zero offset; the 1 mVpp floor (x2 at INF); relay open.
+    # 33500: any query; sweep, burst, AM, FM, PM off; zero offset; the floor; relay open.
     "generator-keysight-33500": re.compile(
-        r"^(.*\?|SWE:STAT OFF|VOLT:OFFS 0|VOLT 0\.002|OUTP OFF|OUTP:LOAD INF)$"
+        r"^(.*\?|(SWE|BURS|AM|FM|PM):STAT OFF|VOLT:OFFS 0|VOLT 0\.002|OUTP OFF|OUTP:LOAD INF)$"
     ),
 }
 THERMOMETER_SECTION = '\n[thermometer]\nmodel = "demo-thermometer"\n'
