@@ -317,6 +317,15 @@ class FunctionGenerator(SafeInstrument, Protocol):
         """Output a sine of ``frequency`` Hz, ``amplitude_vpp`` V peak-to-peak, ``offset`` V."""
         ...
 
+    def retune(self, frequency: float, amplitude_vpp: float) -> None:
+        """Change a running sine's frequency (Hz) and amplitude (V peak-to-peak), nothing else.
+
+        No waveform, modulation or offset command is sent, so the output carries on
+        without a glitch (a resonance-tracking loop's update). Both values are checked
+        before anything is sent.
+        """
+        ...
+
     def linear_sweep(
         self, start: float, stop: float, rate: float, *, continuous: bool = False
     ) -> float:

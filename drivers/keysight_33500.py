@@ -129,6 +129,10 @@ class Keysight33500(SerialInstrument):
 
     #: The frequency last set, Hz (restored after a lost link).
     _frequency_sent: float | None = None
+    #: The offset last set, V (what :meth:`retune` checks the peak output with).
+    _offset_sent: float = 0.0
+    #: Whether this driver has set ``VOLT:UNIT VPP`` on the port it has open.
+    _unit_is_vpp: bool = False
     #: The errors queued before :meth:`open` (or a reconnect) read them out: (code, text).
     stale_errors: tuple[tuple[int, str], ...] = ()
 
@@ -180,24 +184,38 @@ class Keysight33500(SerialInstrument):
         self._check_frequency(f"FREQ {number(frequency)}", frequency)
         self._check_amplitude(f"VOLT {number(amplitude_vpp)}", amplitude_vpp)
         self._check_offset(f"VOLT:OFFS {number(offset)}", offset)
-        limit = self.settings.output_limit
-        if not abs(offset) + amplitude_vpp / 2.0 <= limit:
-            raise self.refusal(
-                f"VOLT:OFFS {number(offset)}",
-                f"peak output |{offset!r}| + {amplitude_vpp!r}/2 V",
-                f"within {limit:g} V at load {self.settings.load}",
-            )
+        self._check_peak(f"VOLT:OFFS {number(offset)}", offset, amplitude_vpp)
         with self.transport.lock:
             self.modulation_off()
             self._set("FUNC SIN")
             self._set(f"OUTP:LOAD {self.settings.load}")
             self._set("VOLT:UNIT VPP")
+            self._unit_is_vpp = True
             self.set_frequency(frequency)
             self.set_offset(0.0)
             self.set_amplitude(amplitude_vpp)
             if offset != 0.0:
                 self.set_offset(offset)
             self.set_output(True)
+
+    def retune(self, frequency: float, amplitude_vpp: float) -> None:
+        """A running sine's new frequency and amplitude: ``FREQ``, then ``VOLT`` only.
+
+        A resonance-tracking loop's update: no function, sweep, load, offset or output
+        command, so the output carries on. ``VOLT:UNIT VPP`` goes first only when this
+        driver has not set it since it opened the port (it changes no voltage). Both
+        values, and the peak output with the offset last set, are checked first.
+        """
+        tune, level = f"FREQ {number(frequency)}", f"VOLT {number(amplitude_vpp)}"
+        self._check_frequency(tune, frequency)
+        self._check_amplitude(level, amplitude_vpp)
+        self._check_peak(level, self._offset_sent, amplitude_vpp)
+        with self.transport.lock:
+            if not self._unit_is_vpp:
+                self._set("VOLT:UNIT VPP")
+                self._unit_is_vpp = True
+            self.set_frequency(frequency)
+            self._set(level)
 
     def set_frequency(self, frequency: float) -> None:
         """``FREQ``: output frequency, Hz."""
@@ -217,6 +235,7 @@ class Keysight33500(SerialInstrument):
         command = f"VOLT:OFFS {number(offset)}"
         self._check_offset(command, offset)
         self._set(command)
+        self._offset_sent = offset
 
     def set_output(self, on: bool) -> None:
         """``OUTP ON|OFF``: the output relay."""
@@ -275,11 +294,13 @@ class Keysight33500(SerialInstrument):
             f"min_amplitude (now {self.settings.min_amplitude_vpp:g} V into 50 ohm) in the "
             "rig file to what it takes",
         )
+        self._offset_sent = 0.0
 
     def restore_after_reconnect(self) -> None:
         """On a reopened port: ``*IDN?``, stale errors read, minimum output, then the frequency."""
         self.identify()
         self.stale_errors = tuple(self.read_errors())
+        self._unit_is_vpp = False  # the instrument may have been switched off and on
         self.safe_state()
         with self.transport.lock:
             self._set("FUNC SIN")
@@ -357,6 +378,15 @@ class Keysight33500(SerialInstrument):
         if not abs(offset) <= limit:
             allowed = f"within +-{limit:g} V at load {self.settings.load}"
             raise self.refusal(command, f"offset {offset!r} V", allowed)
+
+    def _check_peak(self, command: str, offset: float, vpp: float) -> None:
+        limit = self.settings.output_limit
+        if not abs(offset) + vpp / 2.0 <= limit:
+            raise self.refusal(
+                command,
+                f"peak output |{offset!r}| + {vpp!r}/2 V",
+                f"within {limit:g} V at load {self.settings.load}",
+            )
 
 
 def parse_error(raw: bytes, instrument: str) -> tuple[int, str]:

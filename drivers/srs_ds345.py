@@ -124,6 +124,8 @@ class DS345(SerialInstrument):
 
     #: The frequency last set, Hz (restored after a lost link).
     _frequency_sent: float | None = None
+    #: The offset last set, V (what :meth:`retune` checks the peak output with).
+    _offset_sent: float = 0.0
 
     # -- common commands -----------------------------------------------------------------
 
@@ -155,13 +157,7 @@ class DS345(SerialInstrument):
         self._check_frequency(self._spell("FREQ", frequency), frequency)
         self._check_amplitude(self._spell("AMPL", amplitude_vpp) + "VP", amplitude_vpp)
         self._check_offset(self._spell("OFFS", offset), offset)
-        limit = self.settings.max_output
-        if not abs(offset) + amplitude_vpp / 2.0 <= limit:
-            raise self.refusal(
-                self._spell("OFFS", offset),
-                f"peak output |{offset!r}| + {amplitude_vpp!r}/2 V",
-                f"within {limit:g} V",
-            )
+        self._check_peak(self._spell("OFFS", offset), offset, amplitude_vpp)
         with self.transport.lock:
             self.modulation_off()
             self.set_function(Waveform.SINE)
@@ -170,6 +166,23 @@ class DS345(SerialInstrument):
             self.set_amplitude(amplitude_vpp, AmplitudeUnit.VPP)
             if offset != 0.0:
                 self.set_offset(offset)
+
+    def retune(self, frequency: float, amplitude_vpp: float) -> None:
+        """A running sine's new frequency and amplitude: ``FREQ``, then ``AMPL`` in V pp only.
+
+        A resonance-tracking loop's update: no waveform, modulation or offset command is
+        sent, so the output carries on (whether the DS345 changes frequency phase-
+        continuously is [unknown]; its simulator does). Both values, and the peak output
+        with the offset last set, are checked before the first byte.
+        """
+        tune = self._spell("FREQ", frequency)
+        level = self._spell("AMPL", amplitude_vpp) + AmplitudeUnit.VPP.value
+        self._check_frequency(tune, frequency)
+        self._check_amplitude(level, amplitude_vpp)
+        self._check_peak(level, self._offset_sent, amplitude_vpp)
+        with self.transport.lock:
+            self.set_frequency(frequency)
+            self._set(level)
 
     def set_function(self, waveform: Waveform) -> None:
         """FUNC: the waveform."""
@@ -198,6 +211,7 @@ class DS345(SerialInstrument):
         command = self._spell("OFFS", offset)
         self._check_offset(command, offset)
         self._set(command)
+        self._offset_sent = offset
 
     def set_phase(self, phase: float) -> None:
         """PHSE: phase, rad, sent in deg reduced to [0, 360)."""
@@ -363,6 +377,13 @@ class DS345(SerialInstrument):
         limit = self.settings.max_output
         if not abs(offset) <= limit:
             raise self.refusal(command, f"offset {offset!r} V", f"within +-{limit:g} V")
+
+    def _check_peak(self, command: str, offset: float, vpp: float) -> None:
+        limit = self.settings.max_output
+        if not abs(offset) + vpp / 2.0 <= limit:
+            raise self.refusal(
+                command, f"peak output |{offset!r}| + {vpp!r}/2 V", f"within {limit:g} V"
+            )
 
 
 _ESR_BITS = ((2, "a query error"), (4, "an execution error"), (5, "a command error"))

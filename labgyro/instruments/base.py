@@ -63,6 +63,7 @@ ROLES: dict[str, Role] = {
             FunctionGenerator,
             (
                 "sine",
+                "retune",
                 "set_amplitude",
                 "set_offset",
                 "set_function",

@@ -231,6 +231,8 @@ def test_a_silent_error_query_is_a_timeout(scripted):
         (lambda g: g.sine(50e6, 1.0), "frequency"),
         (lambda g: g.sine(10.0, 30.0), "amplitude"),
         (lambda g: g.sine(10.0, 1.0, -11.0), "offset"),
+        (lambda g: g.retune(50e6, 1.0), "frequency 50000000.0 Hz"),
+        (lambda g: g.retune(10.0, 20.5), "amplitude 20.5 V pp"),
         (lambda g: g.linear_sweep(5.0, 5.0, 1.0), "different from the start"),
         (lambda g: g.linear_sweep(5.0, 40e6, 1.0), "frequency 40000000.0"),
         (
@@ -245,6 +247,26 @@ def test_values_out_of_range_are_refused_with_nothing_on_the_wire(scripted, call
     with pytest.raises(LimitError, match=match) as caught:
         call(generator(scripted([])))  # any write would fail the scripted port
     assert "refused before sending" in str(caught.value)
+
+
+def test_retune_sends_the_frequency_and_the_amplitude_after_the_unit_once(scripted):
+    script = [
+        *setting(b"VOLT:UNIT VPP"),  # not yet set by this driver: first
+        *setting(b"FREQ 10.4025"),
+        *setting(b"VOLT 0.1875"),
+        *setting(b"FREQ 10.403"),
+        *setting(b"VOLT 0.19"),
+    ]
+    keysight = generator(scripted(script))
+    keysight.retune(10.4025, 0.1875)
+    keysight.retune(10.403, 0.19)
+
+
+def test_retune_checks_the_peak_output_with_the_offset_last_set(scripted):
+    keysight = generator(scripted(setting(b"VOLT:OFFS 4")))
+    keysight.set_offset(4.0)
+    with pytest.raises(LimitError, match=r"peak output \|4.0\| \+ 14.0/2 V"):
+        keysight.retune(10.0, 14.0)  # 4 + 7 V exceeds the 10 V open-circuit output
 
 
 def test_into_50_ohm_the_ranges_are_halved(scripted):

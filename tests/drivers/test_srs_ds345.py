@@ -100,6 +100,18 @@ def test_sine_turns_modulation_off_and_zeroes_the_offset_before_the_amplitude(sc
     generator(scripted(script)).sine(10.4, 2.0, 0.5)
 
 
+def test_retune_sends_the_frequency_and_the_amplitude_only(scripted):
+    script = [*setting(b"FREQ 10.4025"), *setting(b"AMPL 0.1875VP")]
+    generator(scripted(script)).retune(10.4025, 0.1875)
+
+
+def test_retune_checks_the_peak_output_with_the_offset_last_set(scripted):
+    ds345 = generator(scripted(setting(b"OFFS 2")))
+    ds345.set_offset(2.0)
+    with pytest.raises(LimitError, match=r"peak output \|2.0\| \+ 7.0/2 V"):
+        ds345.retune(10.0, 7.0)  # 2 + 3.5 V exceeds the 5 V output; nothing more is sent
+
+
 def test_sine_without_offset_sets_it_once(scripted):
     script = [
         *setting(b"MENA 0"),
@@ -206,6 +218,9 @@ def test_a_silent_esr_is_a_timeout(scripted):
         (lambda g: g.sine(50e6, 1.0), "frequency"),
         (lambda g: g.sine(10.0, 20.0), "amplitude"),
         (lambda g: g.sine(10.0, 1.0, -6.0), "offset"),
+        (lambda g: g.retune(50e6, 1.0), "frequency 50000000.0 Hz"),
+        (lambda g: g.retune(10.0, 10.5), "amplitude 10.5 V pp"),
+        (lambda g: g.retune(10.0, math.nan), "amplitude nan"),
         (lambda g: g.linear_sweep(5.0, 5.0, 1.0), "different from the start"),
         (lambda g: g.linear_sweep(5.0, 40e6, 1.0), "frequency 40000000.0"),
         (lambda g: g.log_sweep(1.0, 10.0, 20e3), "sweep rate 20000.0"),
