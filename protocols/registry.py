@@ -20,6 +20,7 @@ from protocols.mass_mismatch import MassMismatch
 from protocols.noise_sigma import NoiseSigma
 from protocols.rate_linearity import RateLinearity
 from protocols.rate_output import RateOutput
+from protocols.resonance_tracking import ResonanceTracking
 from protocols.ring_down import RingDown
 from protocols.shutdown import Shutdown
 from protocols.stability_study import StabilityStudy
@@ -37,6 +38,7 @@ PROTOCOLS: dict[str, Protocol] = {
         MassMismatch(),
         NoiseSigma(),
         RateOutput(),
+        ResonanceTracking(),
         StabilityStudy(),
         Shutdown(),
     )

@@ -60,12 +60,16 @@ class RunControl:
         on_note: called with each line of the run's log.
         on_run_file: called with the run file's path once it is created, before the run
             acquires anything.
+        on_record: called with each structured record the protocol logs
+            (:meth:`Session.log_record`, decoded JSON), on the protocol's thread: a live
+            view of what it measures (a loop's updates). It must not block.
     """
 
     on_progress: Callable[[float, str], None] | None = None
     on_block: Callable[[Block], None] | None = None
     on_note: Callable[[str], None] | None = None
     on_run_file: Callable[[Path], None] | None = None
+    on_record: Callable[[dict[str, Any]], None] | None = None
     _abort: threading.Event = field(default_factory=threading.Event)
     _pause: threading.Event = field(default_factory=threading.Event)
     reason: str = ""
@@ -214,6 +218,8 @@ class Session:
         text = json.dumps(record, sort_keys=True)
         self.rig.log(PROTOCOL_INSTRUMENT, text)
         self._records.append(json.loads(text))
+        if self.control.on_record is not None:
+            self.control.on_record(self._records[-1])
 
     def records(self, key: str) -> list[dict[str, Any]]:
         """The records this run logged so far that carry ``key``, oldest first.

@@ -51,7 +51,7 @@ def _rate_problem(rate: float, limits: Limits, what: str) -> list[str]:
     return []
 
 
-def _excitation_problems(frequencies: tuple[float, ...], vpp: float, limits: Limits) -> list[str]:
+def excitation_problems(frequencies: tuple[float, ...], vpp: float, limits: Limits) -> list[str]:
     found = []
     for frequency in frequencies:
         if frequency > limits.max_excitation_frequency:
@@ -154,7 +154,7 @@ class Sine(Step):
         return f"generator: sine {self.frequency:g} Hz, {self.amplitude_vpp:g} Vpp"
 
     def problems(self, limits: Limits) -> list[str]:
-        return _excitation_problems((self.frequency,), self.amplitude_vpp, limits)
+        return excitation_problems((self.frequency,), self.amplitude_vpp, limits)
 
     def perform(self, session: Session) -> None:
         session.note(self.description)
@@ -254,7 +254,7 @@ class SweepRecord(Step):
         )
 
     def problems(self, limits: Limits) -> list[str]:
-        found = _excitation_problems((self.start, self.stop), self.amplitude_vpp, limits)
+        found = excitation_problems((self.start, self.stop), self.amplitude_vpp, limits)
         if not 0.0 < self.seconds <= MAX_SWEEP_S:
             found.append(
                 f"sweep duration {self.seconds!r} s must be > 0 and at most {MAX_SWEEP_S:g} s "

@@ -114,6 +114,11 @@ PROTOCOL_RECIPES: dict[str, ProtocolRecipe] = {
     "rate-output": ProtocolRecipe(
         ("staircase", "allan"), quick={"step_time": "5", "stationary": "120", "settle": "5"}
     ),
+    "resonance-tracking": ProtocolRecipe(
+        ("rates", "loop"),
+        full={"drive_frequency": "10.5"},
+        quick={"rates": "0,180", "hold_updates": "5"},
+    ),
     "rate-linearity": ProtocolRecipe(
         ("linearity",), quick={"rates": "0,100,200,300,400,500", "record": "2", "settle": "5"}
     ),

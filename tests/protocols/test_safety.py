@@ -26,6 +26,14 @@ QUICK = {
     "noise-sigma": {"rates": "0,90", "settle": "3", "shaker_settle": "1"},
     "rate-output": {"rates": "-1,0,1", "settle": "1", "step_time": "2", "stationary": "10"},
     "rate-linearity": {"rates": "0,50,100", "settle": "1", "record": "1"},
+    "resonance-tracking": {
+        "rates": "0",
+        "lock_band": "10",
+        "lock_updates": "2",
+        "amplitude_band": "50",
+        "hold_updates": "2",
+        "settle": "0",
+    },
     "mass-mismatch": {
         "locations": "3",
         "masses": "2.5",
