@@ -40,6 +40,8 @@ from labgyro.gui.dialogs import PromptDialog
 from labgyro.gui.figures import save_figure
 from labgyro.gui.instruments import InstrumentsPanel
 from labgyro.gui.log_panel import LogPanel
+from labgyro.gui.loop_updates import LoopUpdate
+from labgyro.gui.loop_view import LoopView
 from labgyro.gui.messages import (
     CommandDone,
     CommandFailed,
@@ -257,6 +259,8 @@ class MainWindow(QtWidgets.QMainWindow):
             (self.scope, self.result_view, self.replay_panel, self.checklists), TABS, strict=True
         ):
             self.tabs.addTab(widget, name)
+        self.loop_view = LoopView()  # resonance-tracking's live view (labgyro/gui/loop_view.py)
+        self.tabs.addTab(self.loop_view, "Loop")
         if not live:
             self.tabs.setTabEnabled(0, False)
             self.tabs.setCurrentIndex(TABS.index("Replay"))
@@ -558,6 +562,8 @@ class MainWindow(QtWidgets.QMainWindow):
         match report:
             case ScopeBlock(block=block):
                 self.scope.add_block(block)
+            case LoopUpdate(record=record):
+                self.loop_view.add(record)
             case RigState():
                 self._on_status(report)
             case CommandDone(text=text):

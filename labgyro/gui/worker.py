@@ -44,6 +44,7 @@ from drivers.transport import LinkEvent
 from labgyro.acquisition import Acquisition
 from labgyro.errors import InputError
 from labgyro.gui.instrument_health import DAQ, SWITCHED_OFF, InstrumentHealth
+from labgyro.gui.loop_updates import forward as forward_loop_update
 from labgyro.gui.messages import (
     CommandDone,
     CommandFailed,
@@ -338,6 +339,7 @@ class RigWorker:
             on_block=self._on_run_block,
             on_note=lambda text: self.reports.put(RunNote(text)),
             on_run_file=self._on_run_file,
+            on_record=lambda record: forward_loop_update(record, self.reports.put),
         )
         with self._lock:
             if command.generation != self._generation:  # a STOP came meanwhile
