@@ -13,9 +13,10 @@ Each update is a ``loop`` record of the run's event log (:meth:`Session.log_reco
 its sample index, time, rate, frequency, phase error, natural-frequency estimate,
 amplitude, the command sent and the lock state. Locked (the phase error within the band
 for ``lock_updates`` updates), the step holds for ``hold_updates`` more and marks them
-as a ``tracking`` segment; a loss of lock is noted and the loop acquires again with a new
-``lock_timeout_s``. No lock within it: a ``tracked`` record says so, and the step fails
-(the run keeps its data) or, without ``require_lock``, the run goes on to the next rate.
+as a ``tracking`` segment, once the amplitude has settled too (within ``amplitude_band``
+for ``lock_updates`` updates); a loss of lock is noted and the loop acquires again with a
+new ``lock_timeout_s``. No hold within it: a ``tracked`` record says so, and the step
+fails (the run keeps its data) or, without ``require_lock``, the run goes on.
 
 Where it starts: the last command of the previous step, or the start drive; from the
 second locked rate on, the frequency extrapolated along the line through the last two
@@ -258,7 +259,7 @@ class _Loop:
                     f"(phase error {math.degrees(record['phase_error_rad']):.2f} deg); acquiring"
                 )
             self.state = state
-            if state is not LockState.LOCKED and session.index >= deadline:
+            if not self.held and session.index >= deadline:
                 return self._finish(False, started)
 
     def update(self) -> dict[str, Any]:
@@ -289,7 +290,7 @@ class _Loop:
             self.vpp * math.exp(pi_step(z, self.previous[1], s.amplitude_gains)), s.amplitude_bounds
         )
         session.rig.generator.retune(frequency, vpp)
-        end = first + data.shape[0]
+        end = first + samples  # a late subscription misses the start, never the end
         record = {
             "index": end,
             "window": window,
@@ -339,8 +340,11 @@ class _Loop:
         if locked:
             return
         last = math.degrees(self.errors[-1]) if self.errors else math.nan
+        what = "no lock" if self.state is not LockState.LOCKED else "locked, but the amplitude"
+        if self.state is LockState.LOCKED:
+            what += f" not within +-{100 * s.amplitude_band:g} % of its set point"
         problem = (
-            f"no lock within {s.lock_timeout_s:g} s (phase error {last:.2f} deg, band "
+            f"{what} within {s.lock_timeout_s:g} s (phase error {last:.2f} deg, band "
             f"+-{math.degrees(s.lock_band_rad):.3g} deg; last command {self.frequency:.6f} Hz, "
             f"{self.vpp:.4g} Vpp)"
         )

@@ -287,3 +287,17 @@ def test_a_calibration_file_of_another_mode_or_no_run_is_refused(noisy_run, tmp_
     missing = tmp_path / "missing.h5"
     with pytest.raises(InputError, match=f"calibration file {re.escape(str(missing))}"):
         dry_run(PROTOCOL, simulated_config(), {"calibration": str(missing)})
+
+
+def test_a_set_point_beyond_the_amplitude_bound_fails_locked_but_unsettled(rig, tmp_path):
+    """1 mm needs about 9 Vpp at rest; the loop may command 0.5 Vpp: the phase locks, the
+    amplitude stays at its bound, about 54 um, and the step says which of the two failed."""
+    given = {"rates": "0", "set_point": "1mm", "amplitude_max": "0.5", "lock_timeout": "20"}
+    outcome = run_protocol(PROTOCOL, rig, given, directory=tmp_path)
+    assert outcome.status is RunStatus.FAILED
+    assert "locked, but the amplitude not within +-1 % of its set point" in outcome.reason
+    with RunReader(outcome.run_file) as reader:
+        last = protocol_records(reader, "loop")[-1]["loop"]
+    assert last["state"] == "locked" and last["command_amplitude_vpp"] == 0.5
+    assert last["amplitude"] == pytest.approx(54e-6, rel=0.1)
+    assert_safe(rig)
