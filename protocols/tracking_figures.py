@@ -53,12 +53,11 @@ def rate_panels(
     )
     error = np.degrees([row["rate_estimate"] - row["rate"] for row in locked])
     cross = np.degrees([row["rate_cross_validated"] - row["rate"] for row in locked])
-    band = np.maximum(RATE_TARGET_DEG_S, RATE_TARGET_FRACTION * np.abs(degrees))
-    order = np.argsort(degrees)
+    span = np.linspace(degrees.min(), degrees.max(), 200) if degrees.size else np.zeros(0)
+    band = np.maximum(RATE_TARGET_DEG_S, RATE_TARGET_FRACTION * np.abs(span))
     read = [
         Curve(degrees, error, "rate read - table rate", POINT_COLOUR, symbol="o"),
-        Curve(degrees[order], band[order], "target band", BAND_COLOUR),
-        Curve(degrees[order], -band[order], "", BAND_COLOUR),
+        _band(span, band, "target band"),
     ]
     if np.isfinite(cross).any():
         read.insert(
@@ -106,8 +105,7 @@ def loop_panels(updates: list[dict[str, Any]], settings: Any) -> list[Panel]:
         [
             Curve(t, errors, "phase error", POINT_COLOUR),
             Curve(t[locked], errors[locked], "locked", LOCK_COLOUR, symbol="o"),
-            Curve(edges, np.full(2, band), "lock band", BAND_COLOUR),
-            Curve(edges, np.full(2, -band), "", BAND_COLOUR),
+            _band(edges, np.full(2, band), "lock band"),
         ],
         "Phase error",
         "rig time",
@@ -129,3 +127,14 @@ def loop_panels(updates: list[dict[str, Any]], settings: Any) -> list[Panel]:
         notes=(f"set point {settings.set_point:.4g} (peak)",),
     )
     return [frequency, phase, amplitude]
+
+
+def _band(x: np.ndarray, half_width: np.ndarray, label: str) -> Curve:
+    """+-``half_width`` about 0 along ``x`` as one curve: out along the upper edge, down at
+    the end, back along the lower one (one legend entry; the figures draw no gaps)."""
+    return Curve(
+        np.concatenate([x, x[::-1]]),
+        np.concatenate([half_width, -half_width[::-1]]),
+        label,
+        BAND_COLOUR,
+    )
