@@ -132,7 +132,15 @@ class ResonanceTracking(Protocol):
             1e-6,
             1.0,
         ),
-        Parameter("lock_timeout", "time", 60.0, "rig time allowed to lock, s", "s", 1.0, 3600.0),
+        Parameter(
+            "lock_timeout",
+            "time",
+            60.0,
+            "rig time allowed to lock (and to lock again)",
+            "s",
+            1.0,
+            3600.0,
+        ),
         Parameter(
             "hold_updates", "integer", 20, "locked updates recorded per rate", "", 1, 100_000
         ),
@@ -200,7 +208,9 @@ class ResonanceTracking(Protocol):
         calibration, source = self._calibration(rows, values)
         self._read_rates(rows, calibration)
         summary = _summary(rows, calibration, source, settings, values)
-        arrays = _arrays(rows, updates, calibration)
+        arrays = _arrays(
+            rows, updates, calibration, reader.units[column(reader, settings.antinode)]
+        )
         lines = _lines(rows, summary, settings)
         figures = {
             "rates": rate_panels(rows, calibration, source),
@@ -308,7 +318,7 @@ def _rate_row(
 ) -> dict[str, Any]:
     """One rate's result, its hold's windows demodulated again from the stored samples."""
     rate = tracked["rate"]
-    mine = [u for u in updates if u["rate"] == rate and u["index"] > tracked["started"]]
+    mine = [u for u in updates if tracked["started"] < u["index"] <= tracked["ended"]]
     row: dict[str, Any] = {
         "rate": rate,
         "locked": hold is not None and tracked["locked"],
@@ -423,8 +433,13 @@ def _rate_summary(row: dict[str, Any]) -> dict[str, Any]:
 
 
 def _arrays(
-    rows: list[dict], updates: list[dict[str, Any]], calibration: FmCalibration | None
+    rows: list[dict],
+    updates: list[dict[str, Any]],
+    calibration: FmCalibration | None,
+    unit: str,
 ) -> AnalysisResult:
+    """The result's arrays; ``unit``: the anti-nodal probe's."""
+
     def column_of(key: str) -> np.ndarray:
         return np.array([row[key] for row in rows], dtype=float)
 
@@ -439,7 +454,7 @@ def _arrays(
         "loop_phase_error_rad": ResultArray(
             np.array([u["phase_error_rad"] for u in updates]), "rad"
         ),
-        "loop_amplitude": ResultArray(np.array([u["amplitude"] for u in updates]), ""),
+        "loop_amplitude": ResultArray(np.array([u["amplitude"] for u in updates]), unit),
     }
     if calibration is not None:
         arrays["calibration_coefficients"] = ResultArray(

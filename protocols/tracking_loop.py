@@ -333,6 +333,7 @@ class _Loop:
                 "locked": locked,
                 "frequency_hz": frequency,
                 "started": started,
+                "ended": session.index,
                 "hold": list(span),
                 "losses": self.losses,
             }
