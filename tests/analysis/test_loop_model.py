@@ -118,3 +118,46 @@ def test_settling_counts_from_the_last_excursion():
 def test_bad_timings_are_refused(arguments, match):
     with pytest.raises(InputError, match=match):
         LoopTiming(*arguments)
+
+
+def test_the_model_predicts_the_simulated_rings_loop_after_a_step():
+    """The world's ring (zeta 0.005) driven at its natural frequency until steady; the drive
+    then steps 0.2 half-bandwidths below the mode and the phase loop (the protocol's
+    measurement and PI, commands acting at once on virtual time) pulls it back. The
+    detuning it measures, in units of the step, follows the model's step response to
+    within 0.015 (the probe noise gives about 0.0025 a window)."""
+    from labgyro.analysis.phase_lock import (
+        Gains,
+        detuning,
+        phase_error,
+        pi_step,
+        travelling_wave,
+        window_response,
+    )
+    from labgyro.rig import world_settings
+    from labgyro.rig_config import load_rig_config
+    from sim_backends.world import World
+
+    world = World(world_settings(load_rig_config()))
+    zeta, rate_hz = world.settings.ring.damping_ratio, world.settings.sample_rate
+    f0 = world.truth(0.0).natural_frequencies_hz[0]
+    world.generator.sine(f0, 0.1)
+    world.advance(40.0)
+    step, gains = 0.2, Gains(0.5, 0.4)
+    frequency = f0 - step * zeta * f0
+    world.generator.set_frequency(frequency)
+    calibration = np.array([1e4, 1e4, 1.0])  # the probes' 10 V/mm, the excitation in V
+    window = round(8 * rate_hz / f0)
+    previous, measured = 0.0, []
+    for _ in range(25):
+        samples = world.advance(1.0).volts[-window:] / calibration
+        response = window_response(samples[:, :2], samples[:, 2], rate_hz)
+        x = detuning(phase_error(travelling_wave(*response.responses, 1), -math.pi / 2))
+        measured.append(x / step)
+        frequency += zeta * frequency * pi_step(x, previous, gains)
+        previous = x
+        world.generator.set_frequency(frequency)
+    timing = LoopTiming(1.0, window / rate_hz, 0.0, 1.0 / (2 * math.pi * zeta * f0))
+    model = step_response(timing, 0.5, 0.4, 25)
+    assert np.max(np.abs(np.array(measured) - model)) < 0.015
+    assert max(measured) > 0.4  # a real transient, not a flat line

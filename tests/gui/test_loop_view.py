@@ -61,5 +61,5 @@ def test_a_run_from_the_window_shows_every_update_the_run_file_holds(qtbot, wind
         stored = [record["loop"] for record in protocol_records(reader, "loop")]
     qtbot.waitUntil(lambda: len(window.loop_view.updates) == len(stored), timeout=10_000)
     assert list(window.loop_view.updates) == stored
-    x, y = window.loop_view.curves["drive"].getData()
+    _, y = window.loop_view.curves["drive"].getData()
     np.testing.assert_allclose(y, [u["frequency_hz"] for u in stored])
