@@ -67,12 +67,16 @@ class RunControl:
         on_note: called with each line of the run's log.
         on_run_file: called with the run file's path once it is created, before the run
             acquires anything.
+        on_record: called with each structured record the protocol logs
+            (:meth:`Session.log_record`, decoded JSON), on the protocol's thread: a live
+            view of what it measures (a loop's updates). It must not block.
     """
 
     on_progress: Callable[[float, str], None] | None = None
     on_block: Callable[[Block], None] | None = None
     on_note: Callable[[str], None] | None = None
     on_run_file: Callable[[Path], None] | None = None
+    on_record: Callable[[dict[str, Any]], None] | None = None
     _abort: threading.Event = field(default_factory=threading.Event)
     _pause: threading.Event = field(default_factory=threading.Event)
     reason: str = ""
@@ -191,22 +195,32 @@ class Session:
         columns of :attr:`channel_names`; else None (the run file has them, and a long
         record then takes no memory).
         """
-        samples = self._samples(duration)
         if keep:
-            start, kept = self.acquisition.collect(samples)
-        else:
-            start, kept = self.index, None
-        stop = start + samples
-        try:
-            self._wait_until(stop)
-        except BaseException:
-            if kept is not None:
-                with contextlib.suppress(DataLossError):
-                    kept()  # the keeper unsubscribes; what the interruption raised stands
-            raise
-        data = kept() if kept is not None else None
+            start, data = self.collect(duration)
+            self.mark(label, start, start + data.shape[0], **tags)
+            return data
+        start = self.index
+        stop = start + self._samples(duration)
+        self._wait_until(stop)
         self.mark(label, start, stop, **tags)
-        return data
+        return None
+
+    def collect(self, duration: float) -> tuple[int, np.ndarray]:
+        """Acquire the next ``duration`` s and keep it: (index of its first sample, the
+        samples, (samples x channels) calibrated values in :attr:`channel_names` order).
+
+        The samples are subscribed to before the first index is taken, so none passes
+        unseen; fewer than asked is a DataLossError naming the gap.
+        """
+        samples = self._samples(duration)
+        start, kept = self.acquisition.collect(samples)
+        try:
+            self._wait_until(start + samples)
+        except BaseException:
+            with contextlib.suppress(DataLossError):
+                kept()  # the keeper unsubscribes; what the interruption raised stands
+            raise
+        return start, kept()
 
     @property
     def index(self) -> int:
@@ -228,6 +242,8 @@ class Session:
         text = json.dumps(record, sort_keys=True)
         self.rig.log(PROTOCOL_INSTRUMENT, text)
         self._records.append(json.loads(text))
+        if self.control.on_record is not None:
+            self.control.on_record(self._records[-1])
 
     def records(self, key: str) -> list[dict[str, Any]]:
         """The records this run logged so far that carry ``key``, oldest first.

@@ -145,6 +145,9 @@ def fold_generator(state: dict[str, Any], command: Command) -> dict[str, Any]:
             "offset": arguments.get("offset", 0.0),
         }
         state["modulation"] = None
+    elif method == "retune":
+        output["frequency"] = arguments["frequency"]
+        output["amplitude_vpp"] = arguments["amplitude_vpp"]
     elif method in _GENERATOR_SETTINGS:
         parameter = _GENERATOR_SETTINGS[method]
         output[parameter] = arguments[parameter]
