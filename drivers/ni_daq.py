@@ -267,6 +267,10 @@ class NiDaq:
                 sample_mode=AcquisitionType.CONTINUOUS,
                 samps_per_chan=settings.buffer_samples,
             )
+            # In continuous mode DAQmx takes the larger of samps_per_chan and its default
+            # for the rate (10 000 samples at 101 S/s to 10 kS/s): set the buffer itself.
+            command = f"in_stream.input_buf_size = {settings.buffer_samples}"
+            task.in_stream.input_buf_size = settings.buffer_samples
             reader = self._api.multi_channel_reader(task.in_stream)
             command = "start"
             task.start()

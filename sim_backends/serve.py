@@ -23,7 +23,7 @@ import socket
 import threading
 import time
 import tty
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -273,11 +273,18 @@ class WorldRunner:
 
     The world advances under ``lock`` in steps of at most POLL_INTERVAL of wall time; the
     lock is free while the runner waits, so commands are answered at the current time.
-    A world slower than ``speed`` falls behind and runs flat out.
+    A world slower than ``speed`` falls behind and runs flat out. ``on_samples`` gets the
+    samples of every step, under the lock (a simulated DAQ card's buffer).
     """
 
-    def __init__(self, world: World, lock: threading.RLock, speed: float = 1.0) -> None:
-        self.world, self.lock = world, lock
+    def __init__(
+        self,
+        world: World,
+        lock: threading.RLock,
+        speed: float = 1.0,
+        on_samples: Callable[[Samples], None] | None = None,
+    ) -> None:
+        self.world, self.lock, self.on_samples = world, lock, on_samples
         self.speed = require_positive("speed factor", speed)
         self._stopping = threading.Event()
         self._thread = threading.Thread(target=self._run, name="sim-world", daemon=True)
@@ -297,7 +304,9 @@ class WorldRunner:
         while not self._stopping.wait(POLL_INTERVAL):
             target = origin + (time.monotonic() - start) * self.speed
             with self.lock:
-                self.world.run_until(max(target, self.world.time))
+                samples = self.world.run_until(max(target, self.world.time))
+                if self.on_samples is not None:
+                    self.on_samples(samples)
 
 
 @dataclass

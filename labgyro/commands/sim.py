@@ -4,6 +4,8 @@
 ``labgyro sim serve [--pty | --tcp PORT] [--speed X]`` serves the rate table (1291BR)
 and the generator (DS345) on pseudo-terminals or 127.0.0.1 TCP ports, the world in real
 time times X, prints ``NAME ADDRESS`` per instrument and serves until interrupted.
+``labgyro sim run [--rig FILE] -- COMMAND`` runs a program whose ``import nidaqmx`` reads the
+simulated rig, the rig served alongside (:mod:`labgyro.commands.sim_run`).
 ``labgyro sim calibrate RUN.h5|VALUES.toml ... --out RIG.toml`` fits the simulated ring to
 measured runs or printed values (:mod:`labgyro.calibration`) and writes a rig file.
 """
@@ -25,7 +27,7 @@ from labgyro.calibration import (
     rig_update,
     write_rig,
 )
-from labgyro.commands import emit_json, quantity
+from labgyro.commands import emit_json, quantity, sim_run
 from labgyro.errors import InputError
 from labgyro.rig_config import DEFAULT_RIG, load_rig_config, parse_rig_config
 from sim_backends.faults import apply_fault_command
@@ -34,7 +36,7 @@ from sim_backends.world import Truth, World
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    """Add the ``sim`` subcommand with ``info`` and ``serve``."""
+    """Add the ``sim`` subcommand with ``info``, ``serve``, ``run`` and ``calibrate``."""
     parser = subparsers.add_parser(
         "sim",
         help="the simulated rig: its true parameters, or serve it to the instrument drivers",
@@ -77,6 +79,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "'generator delay 3', 'rate_table clear' (out of band, never on the wire)",
     )
     serve.set_defaults(handler=run_serve)
+    sim_run.register(actions)
     fit = actions.add_parser(
         "calibrate",
         help="fit the simulated ring to measured runs or printed values; write a rig file",

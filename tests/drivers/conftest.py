@@ -119,6 +119,18 @@ class _FakeCollection:
         self._task.record("cfg_samp_clk_timing", rate, options)
 
 
+class _FakeInStream:
+    """``in_stream`` of a FakeDaqTask: setting the input buffer is recorded."""
+
+    def __init__(self, task: "FakeDaqTask") -> None:
+        self._task = task
+
+    def __setattr__(self, name: str, value) -> None:
+        if name == "input_buf_size":
+            self._task.record("in_stream.input_buf_size", value, {})
+        super().__setattr__(name, value)
+
+
 class FakeDaqTask:
     """The part of ``nidaqmx.Task`` the drivers use; records calls, raises scripted failures.
 
@@ -131,7 +143,7 @@ class FakeDaqTask:
         self.failures = failures
         self.calls: list[tuple] = []
         self.ai_channels = self.ao_channels = self.timing = _FakeCollection(self)
-        self.in_stream = object()
+        self.in_stream = _FakeInStream(self)
         self.written = None
         self.started = self.stopped = self.closed = False
 

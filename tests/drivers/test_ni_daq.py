@@ -105,7 +105,9 @@ def test_start_configures_a_continuous_differential_task_at_1_khz(fake_nidaqmx):
             "cfg_samp_clk_timing",
             1000.0,
             {"sample_mode": AcquisitionType.CONTINUOUS, "samps_per_chan": 10_000},
-        )
+        ),
+        # DAQmx would otherwise take the larger of samps_per_chan and its rate's default
+        ("in_stream.input_buf_size", 10_000, {}),
     ]
     assert task.started and task.stopped and task.closed
     assert fake.reader.timeouts[0] == pytest.approx(0.1 + 0.5)
