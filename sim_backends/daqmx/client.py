@@ -4,13 +4,15 @@
 sim run`` starts (the ``dropin/`` start-up hook installs it): each C call is one round
 trip to the parent's simulated driver (:mod:`sim_backends.daqmx.server`), arrays go by
 value and a read's array comes back filled; callbacks stay in the child and are called
-on a thread of its own, as DAQmx's are. This module imports no simulation (the child
+on a thread of its own, as DAQmx's are, and those pending when the task stops are
+dropped, as DAQmx drops them. This module imports no simulation (the child
 loads nidaqmx, numpy and the standard library only).
 """
 
 import os
 import sys
 import threading
+import traceback
 import uuid
 from collections.abc import Callable
 from multiprocessing.connection import Client, Connection
@@ -64,6 +66,7 @@ class _Link:
         self._free: list[Connection] = []
         self._lock = threading.Lock()
         self.callbacks: dict[tuple[str, int], tuple[Callable[..., Any], Any]] = {}
+        self.discarded: dict[int, int] = {}  # task -> events up to this number are dropped
         self._events: threading.Thread | None = None
 
     def connect(self, role: str) -> Connection:
@@ -79,9 +82,11 @@ class _Link:
         if connection is None:
             connection = self.connect("calls")
         connection.send((name, args))
-        status, result, arrays = connection.recv()
+        status, result, arrays, events_before = connection.recv()
         with self._lock:
             self._free.append(connection)
+        if name in ("stop_task", "clear_task", "task_control") and args:
+            self.discarded[args[0]] = events_before  # a stop discards pending events
         mine = [a for a in args if isinstance(a, np.ndarray)]
         for target, filled in zip(mine, arrays, strict=False):
             np.copyto(target, filled)
@@ -112,13 +117,17 @@ class _Link:
     def _dispatch(self, connection: Connection) -> None:
         while True:
             try:
-                kind, handle, *event = connection.recv()
+                number, kind, handle, *event = connection.recv()
             except (EOFError, OSError):
                 return
             registered = self.callbacks.get((kind, handle))
-            if registered is not None:
-                callback, data = registered
+            if registered is None or number <= self.discarded.get(handle, 0):
+                continue
+            callback, data = registered
+            try:
                 callback(handle, *event, data)
+            except Exception:  # printed, as from a C callback; the events go on
+                traceback.print_exc(file=sys.stderr)
 
 
 _link: _Link | None = None

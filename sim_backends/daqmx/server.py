@@ -6,8 +6,10 @@ so that every program sees one world. :class:`DriverServer` answers the C calls 
 nidaqmx-python in the child (:mod:`sim_backends.daqmx.client`) on a loopback TCP port:
 ``multiprocessing.connection`` with an authentication key (an HMAC challenge both ways
 before anything is unpickled), one connection per concurrent caller of the child. Events
-go back on a connection of their own. The tasks of a child that ends (all its
-connections closed) are cleared, as DAQmx clears a process's tasks when it exits.
+go back on a connection of their own, numbered: every reply carries the number of the
+last one, so that the child drops the events a stop made pending, as DAQmx does. The
+tasks of a child that ends (all its connections closed) are cleared, as DAQmx clears a
+process's tasks when it exits.
 """
 
 import contextlib
@@ -35,6 +37,7 @@ class _Session:
     connections: int = 0
     tasks: set[int] = field(default_factory=set)
     events: "queue.Queue[tuple | None]" = field(default_factory=queue.Queue)
+    sent: int = 0  # events numbered so far: a reply tells the child which came before it
 
 
 class DriverServer:
@@ -120,7 +123,8 @@ class DriverServer:
                 name, args = connection.recv()
             except (EOFError, OSError):
                 return
-            connection.send(self._call(session, name, args))
+            reply = self._call(session, name, args)
+            connection.send((*reply, session.sent))
 
     def _call(self, session: _Session, name: str, args: tuple) -> tuple:
         arrays = [a for a in args if isinstance(a, np.ndarray)] if name.startswith("read_") else []
@@ -151,7 +155,8 @@ class DriverServer:
         kind = "every_n" if name == "register_every_n_samples_event" else "done"
 
         def queue_event(handle: int, *event: Any) -> int:
-            session.events.put((kind, handle, *event[:-1]))
+            session.sent += 1
+            session.events.put((session.sent, kind, handle, *event[:-1]))
             return 0
 
         return (*args[:-2], queue_event, None)

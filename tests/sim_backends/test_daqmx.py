@@ -236,3 +236,37 @@ def test_every_n_samples_callbacks_come_on_a_thread_of_their_own():
         runner.stop()
         task.close()
     assert seen[:4] == [(1, 50, 50, None)] * 4
+
+
+def test_a_childs_events_pending_at_a_stop_are_dropped_as_daqmx_drops_them(monkeypatch):
+    world = World()
+    simulated = card(world, runner_fed=True)
+    runner = WorldRunner(world, simulated.device.lock, 1.0, on_samples=simulated.device.record)
+    server = DriverServer(simulated.interpreter).start()
+    for variable, value in server.environment().items():
+        monkeypatch.setenv(variable, value)
+    monkeypatch.setattr(client, "_link", None)
+    calls = []
+
+    def slow(handle, kind, count, data):  # 10 events a second come, 5 a second are handled
+        calls.append(time.monotonic())
+        time.sleep(0.2)
+        return 0
+
+    runner.start()
+    try:
+        remote = client.RemoteInterpreter()
+        handle, _ = remote.create_task("")
+        remote.create_ai_voltage_chan(handle, "Dev1/ai0", "", -1, -5.0, 5.0, 10348, "")
+        remote.cfg_samp_clk_timing(handle, 1000.0, "", 10280, 10123, 1000)
+        remote.register_every_n_samples_event(handle, 1, 100, 0, slow, None)
+        remote.start_task(handle)
+        time.sleep(1.0)
+        remote.stop_task(handle)
+        stopped = len(calls)
+        time.sleep(1.0)
+        remote.clear_task(handle)
+    finally:
+        runner.stop()
+        server.stop()
+    assert stopped >= 3 and len(calls) - stopped <= 1  # at most the one in flight
