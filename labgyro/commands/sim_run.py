@@ -135,7 +135,7 @@ def _environment(addresses: dict[str, str], server: DriverServer) -> dict[str, s
 def _run_child(program: list[str], environment: dict[str, str]) -> int:
     """The program's return code; Ctrl-C reaches it (same process group) and we wait."""
     try:
-        child = subprocess.Popen(program, env=environment)
+        child = subprocess.Popen([*program], env=environment)  # an argument list, no shell
     except OSError as error:
         raise InputError(f"cannot run {program[0]!r}: {error.strerror or error}") from None
     while True:

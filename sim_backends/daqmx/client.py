@@ -23,6 +23,8 @@ import numpy as np
 from nidaqmx._base_interpreter import BaseEventHandler, BaseInterpreter
 from nidaqmx.types import DriverVersion
 
+from sim_backends.daqmx import wire
+
 #: The environment variables that tell a child where the driver is: ``HOST:PORT``, the key.
 ADDRESS_VARIABLE, KEY_VARIABLE = "LABGYRO_SIM_DAQMX", "LABGYRO_SIM_DAQMX_KEY"
 #: How a refusal of something the simulator does not model reads (errors.NOT_MODELLED).
@@ -72,7 +74,7 @@ class _Link:
     def connect(self, role: str) -> Connection:
         """A new connection of this process's session."""
         connection = Client(self.address, authkey=self.key)
-        connection.send(("session", self.session, role))
+        wire.send(connection, ("session", self.session, role))
         return connection
 
     def call(self, name: str, args: tuple) -> Any:
@@ -81,8 +83,8 @@ class _Link:
             connection = self._free.pop() if self._free else None
         if connection is None:
             connection = self.connect("calls")
-        connection.send((name, args))
-        status, result, arrays, events_before = connection.recv()
+        wire.send(connection, (name, args))
+        status, result, arrays, events_before = wire.receive(connection)
         with self._lock:
             self._free.append(connection)
         if name in ("stop_task", "clear_task", "task_control") and args:
@@ -117,8 +119,8 @@ class _Link:
     def _dispatch(self, connection: Connection) -> None:
         while True:
             try:
-                number, kind, handle, *event = connection.recv()
-            except (EOFError, OSError):
+                number, kind, handle, *event = wire.receive(connection)
+            except (EOFError, OSError, ValueError):
                 return
             registered = self.callbacks.get((kind, handle))
             if registered is None or number <= self.discarded.get(handle, 0):

@@ -406,7 +406,13 @@ class SimulatedDevice:
                 if acquisition.lost:
                     raise self._loss(acquisition)
                 left = deadline - time.monotonic()
-                if left <= 0.0 or acquisition.stopped:
+                if acquisition.stopped:  # what DAQmx returns here is [unknown]
+                    error = DeviceError(
+                        DAQmxErrors.SAMPLES_NOT_YET_AVAILABLE,
+                        "the task was stopped while this read waited for its samples",
+                    )
+                    break
+                if left <= 0.0:
                     error = self._timeout(timeout)
                     break
                 self._arrived.wait(min(left, POLL_S))

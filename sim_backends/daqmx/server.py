@@ -5,7 +5,8 @@ SimulatedInterpreter`) live in the parent, next to the served rate table and gen
 so that every program sees one world. :class:`DriverServer` answers the C calls of
 nidaqmx-python in the child (:mod:`sim_backends.daqmx.client`) on a loopback TCP port:
 ``multiprocessing.connection`` with an authentication key (an HMAC challenge both ways
-before anything is unpickled), one connection per concurrent caller of the child. Events
+before any message), messages of data only (:mod:`sim_backends.daqmx.wire`: JSON and
+array bytes), one connection per concurrent caller of the child. Events
 go back on a connection of their own, numbered: every reply carries the number of the
 last one, so that the child drops the events a stop made pending, as DAQmx does. The
 tasks of a child that ends (all its connections closed) are cleared, as DAQmx clears a
@@ -24,6 +25,7 @@ import nidaqmx.errors
 import numpy as np
 from nidaqmx._base_interpreter import BaseEventHandler
 
+from sim_backends.daqmx import wire
 from sim_backends.daqmx.client import ADDRESS_VARIABLE, KEY_VARIABLE
 from sim_backends.daqmx.interpreter import SimulatedInterpreter
 
@@ -93,7 +95,7 @@ class DriverServer:
     def _serve(self, connection: Connection) -> None:
         with connection:
             try:
-                _, session_id, role = connection.recv()
+                _, session_id, role = wire.receive(connection)
             except (EOFError, OSError, ValueError):
                 return
             with self._lock:
@@ -120,13 +122,13 @@ class DriverServer:
     def _answer_calls(self, connection: Connection, session: _Session) -> None:
         while True:
             try:
-                name, args = connection.recv()
-            except (EOFError, OSError):
+                name, args = wire.receive(connection)
+            except (EOFError, OSError, ValueError):
                 return
-            reply = self._call(session, name, args)
-            connection.send((*reply, session.sent))
+            reply = self._call(session, str(name), list(args))
+            wire.send(connection, (*reply, session.sent))
 
-    def _call(self, session: _Session, name: str, args: tuple) -> tuple:
+    def _call(self, session: _Session, name: str, args: list) -> tuple:
         arrays = [a for a in args if isinstance(a, np.ndarray)] if name.startswith("read_") else []
         try:
             if name == "driver_version":
@@ -150,7 +152,7 @@ class DriverServer:
         return "ok", result, arrays
 
     @staticmethod
-    def _with_callback(session: _Session, name: str, args: tuple) -> tuple:
+    def _with_callback(session: _Session, name: str, args: list) -> tuple:
         """The registration with a callback that queues the event for the child."""
         kind = "every_n" if name == "register_every_n_samples_event" else "done"
 
@@ -165,6 +167,6 @@ class DriverServer:
     def _send_events(connection: Connection, session: _Session) -> None:
         while (event := session.events.get()) is not None:
             try:
-                connection.send(event)
+                wire.send(connection, event)
             except OSError:
                 return

@@ -136,7 +136,8 @@ def test_no_call_of_eval_exec_compile_or_pickle_by_the_syntax_tree():
 
 
 def test_subprocesses_get_an_argument_list_never_a_command_line():
-    """Every subprocess call passes a list (no shell, nothing parsed); today only docs."""
+    """Every subprocess call passes a list (no shell, nothing parsed): the docs' figure
+    recipes, and `sim run`'s child (the user's own argument list, as typed after --)."""
     calls = []
     for path, node in _syntax_nodes():
         if (
@@ -146,7 +147,7 @@ def test_subprocesses_get_an_argument_list_never_a_command_line():
             and node.func.value.id == "subprocess"
         ):
             calls.append((path.relative_to(ROOT).as_posix(), node))
-    assert [file for file, _ in calls] == ["labgyro/docs/figures.py"]
+    assert [file for file, _ in calls] == ["labgyro/commands/sim_run.py", "labgyro/docs/figures.py"]
     for _, node in calls:
         assert isinstance(node.args[0], ast.List)  # [sys.executable, "-m", "labgyro", ...]
         assert not any(keyword.arg == "shell" for keyword in node.keywords)

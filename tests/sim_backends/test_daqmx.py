@@ -6,6 +6,8 @@ defaults: the library runs unchanged on the simulated driver), and a second Worl
 same seed for the samples the card must deliver.
 """
 
+import json
+import multiprocessing
 import os
 import threading
 import time
@@ -18,7 +20,7 @@ from nidaqmx._base_interpreter import BaseInterpreter
 from nidaqmx.constants import READ_ALL_AVAILABLE, AcquisitionType
 from nidaqmx.stream_readers import AnalogMultiChannelReader
 
-from sim_backends.daqmx import client
+from sim_backends.daqmx import client, wire
 from sim_backends.daqmx.interpreter import SimulatedInterpreter
 from sim_backends.daqmx.server import DriverServer
 from sim_backends.nidaqmx_sim import SimulatedNidaqmx
@@ -270,3 +272,24 @@ def test_a_childs_events_pending_at_a_stop_are_dropped_as_daqmx_drops_them(monke
         runner.stop()
         server.stop()
     assert stopped >= 3 and len(calls) - stopped <= 1  # at most the one in flight
+
+
+def test_the_messages_to_a_child_are_data_and_arrays_only():
+    sender, receiver = multiprocessing.Pipe()
+    filled = np.arange(6, dtype=np.float64).reshape(2, 3) / 7.0
+    wire.send(sender, ("read_analog_f64", (3, 0.1, np.float64(2.5), filled), None, True))
+    name, (count, timeout, value, array), nothing, flag = wire.receive(receiver)
+    assert (name, count, timeout, value, nothing, flag) == (
+        "read_analog_f64",
+        3,
+        0.1,
+        2.5,
+        None,
+        True,
+    )
+    np.testing.assert_array_equal(array, filled)  # every bit of every float
+    sender.send_bytes(json.dumps({"array": 0, "dtype": "object", "shape": [1]}).encode())
+    with pytest.raises(ValueError, match="malformed"):
+        wire.receive(receiver)
+    with pytest.raises(ValueError, match="object"):
+        wire.send(sender, np.array([None]))

@@ -50,6 +50,7 @@ with nidaqmx.Task() as task:
     task.stop()
     with tally("unregister with None; no more callbacks"):
         task.register_every_n_samples_acquired_into_buffer_event(100, None)
+        time.sleep(0.3)  # a callback already running when the task stopped finishes
         seen = measured["events"]
         task.start()
         time.sleep(0.3)
