@@ -1,10 +1,11 @@
 """The messages between ``labgyro sim run`` and its child: data only, JSON and array bytes.
 
-A message is JSON (strings, numbers, booleans, None, lists) in one frame of a
-``multiprocessing.connection`` (``send_bytes``: length-prefixed bytes, no object
-serialisation), each NumPy array in it replaced by ``{"array": k, "dtype": ..., "shape":
-...}`` and its bytes in the k-th frame after it. Tuples arrive as lists; numbers keep
-every digit (JSON floats are Python's repr).
+A message is one frame of a ``multiprocessing.connection`` (``send_bytes``: length-
+prefixed bytes, no object serialisation): a 4-byte length, JSON (strings, numbers,
+booleans, None, lists) in which each NumPy array is ``{"array": k, "dtype": ...,
+"shape": ...}``, then the arrays' bytes in that order. One frame a message, so that a
+small write never waits for the acknowledgement of another (Nagle's algorithm). Tuples
+arrive as lists; numbers keep every digit (JSON floats are Python's repr).
 """
 
 import json
@@ -18,18 +19,23 @@ DTYPES = ("float64", "int16", "int32", "uint8", "uint16", "uint32", "bool")
 
 
 def send(connection: Connection, message: Any) -> None:
-    """Send ``message`` (JSON data and NumPy arrays)."""
+    """Send ``message`` (JSON data and NumPy arrays) in one frame."""
     arrays: list[np.ndarray] = []
     header = json.dumps(_encoded(message, arrays), default=_number).encode("utf-8")
-    connection.send_bytes(header)
-    for array in arrays:
-        connection.send_bytes(np.ascontiguousarray(array).tobytes())
+    body = b"".join(np.ascontiguousarray(array).tobytes() for array in arrays)
+    connection.send_bytes(len(header).to_bytes(4, "big") + header + body)
 
 
 def receive(connection: Connection) -> Any:
     """The next message; ValueError for a malformed one."""
-    message = json.loads(connection.recv_bytes().decode("utf-8"))
-    return _decoded(message, connection)
+    frame = connection.recv_bytes()
+    size = int.from_bytes(frame[:4], "big")
+    message = json.loads(frame[4 : 4 + size].decode("utf-8"))
+    data = memoryview(frame)[4 + size :]
+    decoded, used = _decoded(message, data, 0)
+    if used != len(data):
+        raise ValueError(f"malformed message: {len(data) - used} bytes after its arrays")
+    return decoded
 
 
 def _encoded(value: Any, arrays: list[np.ndarray]) -> Any:
@@ -43,15 +49,23 @@ def _encoded(value: Any, arrays: list[np.ndarray]) -> Any:
     return value
 
 
-def _decoded(value: Any, connection: Connection) -> Any:
+def _decoded(value: Any, data: memoryview, used: int) -> tuple[Any, int]:
     if isinstance(value, dict):
         if set(value) != {"array", "dtype", "shape"} or value["dtype"] not in DTYPES:
             raise ValueError(f"malformed message part {value!r}")
-        data = np.frombuffer(connection.recv_bytes(), dtype=value["dtype"])
-        return data.reshape(value["shape"]).copy()
+        dtype, shape = np.dtype(value["dtype"]), [int(n) for n in value["shape"]]
+        size = dtype.itemsize * int(np.prod(shape))
+        if used + size > len(data):
+            raise ValueError("malformed message: an array is cut short")
+        array = np.frombuffer(data[used : used + size], dtype=dtype).reshape(shape).copy()
+        return array, used + size
     if isinstance(value, list):
-        return [_decoded(item, connection) for item in value]
-    return value
+        items = []
+        for item in value:
+            decoded, used = _decoded(item, data, used)
+            items.append(decoded)
+        return items, used
+    return value, used
 
 
 def _number(value: Any) -> Any:

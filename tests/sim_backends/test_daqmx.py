@@ -288,7 +288,8 @@ def test_the_messages_to_a_child_are_data_and_arrays_only():
         True,
     )
     np.testing.assert_array_equal(array, filled)  # every bit of every float
-    sender.send_bytes(json.dumps({"array": 0, "dtype": "object", "shape": [1]}).encode())
+    header = json.dumps({"array": 0, "dtype": "object", "shape": [1]}).encode()
+    sender.send_bytes(len(header).to_bytes(4, "big") + header + bytes(8))
     with pytest.raises(ValueError, match="malformed"):
         wire.receive(receiver)
     with pytest.raises(ValueError, match="object"):
