@@ -217,6 +217,12 @@ def parse_rig_config(text: str, *, source: str = "<text>") -> RigConfig:
         document = tomllib.loads(text)
     except ValueError as error:  # TOMLDecodeError, or an integer of over 4300 digits
         raise InputError(f"rig configuration {source}: not valid TOML ({error})") from None
+    return config_from_document(document, source=source)
+
+
+def config_from_document(document: dict[str, Any], *, source: str = "<document>") -> RigConfig:
+    """The configuration of a rig file already read as TOML (``document``, as ``tomllib``
+    gives it), checked as :func:`parse_rig_config` checks a file; ``source`` names it."""
     reader = _Reader(source)
     sections = {**{key: {} for key in _SCHEMA if key}, **instrument_roles()}
     top = reader.section(document, _SCHEMA[""], "", known=tuple(sections))

@@ -22,7 +22,7 @@ import select
 import socket
 import threading
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -57,7 +57,9 @@ class LineSimulator(abc.ABC):
     :meth:`feed` buffers partial input; each command ends at ``terminator``, or at any one
     of several (stray CR or LF around it are dropped), and is answered by :meth:`respond`.
     ``frame_bytes`` are the bytes of the framing (terminators, prompt), which a garbling
-    fault leaves intact.
+    fault leaves intact. Each of :attr:`listeners` is told of every command answered, as
+    ``(command, reply)``: the command's bytes as they came, terminator included, and the
+    reply's bytes (before any fault of the link acts on them).
     """
 
     #: Byte values that frame a reply (kept by the garbling fault).
@@ -70,12 +72,19 @@ class LineSimulator(abc.ABC):
         longest_first = sorted(ends, key=len, reverse=True)
         self._ends = re.compile(b"|".join(re.escape(end) for end in longest_first))
         self._pending = b""
+        self.listeners: list[Callable[[bytes, bytes], None]] = []
 
     def feed(self, data: bytes) -> bytes:
         """Take ``data`` off the wire; the reply bytes to every command it completes."""
         self._pending += data
-        *commands, self._pending = self._ends.split(self._pending)
-        return b"".join(self.respond(raw.strip(b"\r\n")) for raw in commands)
+        replies = []
+        while (end := self._ends.search(self._pending)) is not None:
+            raw, self._pending = self._pending[: end.end()], self._pending[end.end() :]
+            reply = self.respond(raw[: end.start()].strip(b"\r\n"))
+            for listener in self.listeners:
+                listener(raw, reply)
+            replies.append(reply)
+        return b"".join(replies)
 
     @abc.abstractmethod
     def respond(self, command: bytes) -> bytes:

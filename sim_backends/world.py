@@ -806,6 +806,8 @@ class World:
     """The rig on one clock: ``table``, ``generator``, ``shaker``, ``ring``, probes.
 
     Instruments call the parts' methods; :meth:`advance` integrates everything over time.
+    Each of :attr:`after_advance` is called with the world time (s) after every advance,
+    on the advancing thread (out-of-band faults at a rig time): it must return at once.
     """
 
     def __init__(self, settings: RigSettings | None = None, *, clock: Clock | None = None):
@@ -822,6 +824,7 @@ class World:
         self.probes = Probes(settings.probes, self.ring.geometry.mode, rngs[1:])
         self._channels = (*self.probes.names, EXCITATION_CHANNEL)
         self._offsets: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self.after_advance: list[Callable[[float], None]] = []
 
     @property
     def time(self) -> float:
@@ -867,6 +870,8 @@ class World:
         else:
             volts = np.vstack(chunks) if chunks else np.zeros((0, len(self.channels)))
         self.clock.pace(self.time)
+        for listener in list(self.after_advance):
+            listener(self.time)
         return Samples(start, self.settings.sample_rate, self.channels, volts)
 
     def truth(self, rate: float = 0.0) -> Truth:

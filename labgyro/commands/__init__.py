@@ -55,6 +55,12 @@ def emit_json(document: dict[str, Any]) -> None:
     print(json.dumps(_finite_or_none(document), indent=2, allow_nan=False))
 
 
+def json_ready(document: Any) -> Any:
+    """``document`` as a reader of :func:`emit_json`'s output gets it back (tuples as lists,
+    non-finite numbers as None)."""
+    return json.loads(json.dumps(_finite_or_none(document), allow_nan=False))
+
+
 def _as_argument_type(parse: Callable[[str], Any], kind: str) -> Callable[[str], Any]:
     def convert(text: str) -> Any:
         try:
