@@ -130,8 +130,7 @@ class Faults:
             served = sorted(set(links) - {"daq"})
             sections = sorted(s for s, role in roles().items() if role.name in served)
             pytest.fail(
-                f"faults: no served instrument {instrument!r}; served: "
-                f"{', '.join(sections + [n for n in served if n not in sections])}",
+                f"faults: no served instrument {instrument!r}; served: {', '.join(sections)}",
                 pytrace=False,
             )
         return name

@@ -194,7 +194,7 @@ def mismatch(pattern: list[Any], seen: list[tuple[bytes, bytes]]) -> str:
         return _exact(runs[0], seen)
     head, *middle, tail = runs
     if not _run_at(head, seen, 0):
-        return _exact(head, seen[: len(head)], what="the exchanges before the first ...")
+        return _exact(head, seen[: len(head)])
     position = len(head)
     last_start = len(seen) - len(tail)
     for run in middle:
@@ -213,7 +213,8 @@ def mismatch(pattern: list[Any], seen: list[tuple[bytes, bytes]]) -> str:
             )
         position = found + len(run)
     if last_start < position or not _run_at(tail, seen, last_start):
-        return _exact(tail, seen[max(position, last_start) :], what="the last exchanges")
+        start = max(position, last_start)
+        return _exact(tail, seen[start:], start)
     return ""
 
 
@@ -224,20 +225,24 @@ def _run_at(run: list[tuple[bytes, Any]], seen: list[tuple[bytes, bytes]], start
 
 
 def _exact(
-    expected: list[tuple[bytes, Any]], seen: list[tuple[bytes, bytes]], what: str = "exchange"
+    expected: list[tuple[bytes, Any]], seen: list[tuple[bytes, bytes]], first: int = 0
 ) -> str:
+    """Why ``seen`` (exchanges from number ``first`` on) is not exactly ``expected``."""
     for index, (want, got) in enumerate(zip(expected, seen, strict=False)):
         if not _matches(want, got):
-            return f"{what} {index}: expected {_shown(want)}, got {_shown(got)}"
+            return f"exchange {first + index}: expected {_shown(want)}, got {_shown(got)}"
     if len(seen) < len(expected):
         missing = expected[len(seen) :]
         return (
             f"{len(missing)} expected exchange(s) never came, from {_shown(missing[0])} "
-            f"(after {len(seen)})"
+            f"(after exchange {first + len(seen) - 1})"
         )
     if len(seen) > len(expected):
         extra = seen[len(expected) :]
-        return f"{len(extra)} unexpected exchange(s) after {len(expected)}: {_listing(extra)}"
+        return (
+            f"{len(extra)} unexpected exchange(s) after exchange {first + len(expected) - 1}: "
+            f"{_listing(extra)}"
+        )
     return ""
 
 

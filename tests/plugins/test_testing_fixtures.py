@@ -11,26 +11,10 @@ import subprocess
 import sys
 import textwrap
 
-import pytest
-
 from labgyro.rig_config import DEFAULT_RIG, load_rig_config
 from labgyro.testing.config import simulated_config
 
 pytest_plugins = ["pytester"]
-
-
-@pytest.fixture(scope="module", autouse=True)
-def imported_before_the_inner_sessions():
-    """Every module a rig and a run import, imported here first: an inner session of
-    pytester forgets the modules it imported, and a C extension cannot load twice."""
-    import labgyro.testing.injection
-    import labgyro.testing.rigs
-    import labgyro.testing.runs
-    import labgyro.testing.wire_log  # noqa: F401
-    from labgyro.rig import build_rig
-
-    with build_rig():
-        pass
 
 
 def _reports(recorder, when: str):
