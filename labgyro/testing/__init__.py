@@ -140,6 +140,14 @@ def truth(sim_rig: Any) -> Any:
     return lambda rate_rad_s=0.0: truth_of(world, rate_rad_s)
 
 
+def unsafe(rig: Any) -> list[str]:
+    """What ``rig``'s simulated world shows unsafe, one phrase each; [] when the table is at
+    rest, the generator at its floor without a sweep and the shaker off (or on hardware)."""
+    from labgyro.testing.rigs import unsafe_in_world
+
+    return unsafe_in_world(rig)
+
+
 def _hardware_file(request: pytest.FixtureRequest) -> str | None:
     """The real rig file of a test marked ``hardware`` (it is skipped without one)."""
     if request.node.get_closest_marker("hardware") is None:
