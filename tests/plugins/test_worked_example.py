@@ -25,7 +25,7 @@ def test_sweep(run, truth):
     r = run("frequency-sweep", rates="0")
     assert r.status == "complete"
     assert abs(r.results["natural_frequency_hz"][0] - truth(0.0)["natural_frequencies_hz"][0]) < 0.05
-"""
+"""  # noqa: E501 (the issue's line, as written)
 
 
 def _pytest(folder: Path, python: Path, site: Path | None = None) -> subprocess.CompletedProcess:
