@@ -11,6 +11,8 @@ import subprocess
 import sys
 import textwrap
 
+import pytest
+
 from labgyro.rig_config import DEFAULT_RIG, load_rig_config
 from labgyro.testing.config import simulated_config
 
@@ -232,3 +234,54 @@ def test_the_plugin_imports_nothing_heavy_until_a_fixture_asks(tmp_path):
         [sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=tmp_path
     )
     assert loaded.stdout.strip() == "[]"
+
+
+HARDWARE_TESTS = """
+import pytest
+
+@pytest.mark.hardware
+def test_on_the_rig_file(sim_rig):
+    assert sim_rig.world is None and sim_rig.backend == "replay"
+    assert sim_rig.config.source.endswith("our-hardware.toml")
+    assert sim_rig.table.status().servo_on is False  # read from the served 1291BR (TCP)
+
+@pytest.mark.hardware
+def test_truth_needs_the_simulated_rig(truth):
+    pass
+"""
+
+
+def test_hardware_tests_are_skipped_without_a_rig_file(pytester):
+    pytester.makepyfile(HARDWARE_TESTS)
+    result = pytester.runpytest_inprocess("-rs")
+    result.assert_outcomes(skipped=2)
+    result.stdout.fnmatch_lines(["*a hardware test: give the real rig file with --labgyro-rig*"])
+
+
+@pytest.mark.slow  # about a minute: a recorded run, then a pytest process on the served ports
+def test_hardware_tests_run_on_the_rig_file_given(run, tmp_path):
+    from sim_backends.serve import serve_rig
+    from sim_backends.world import World
+    from tests.protocols.test_hardware_rig import hardware_config
+
+    recorded = run("frequency-sweep", rates="0", sweep_time="5", tail="1").run_file
+    (tmp_path / "test_on_hardware.py").write_text(HARDWARE_TESTS)
+    with serve_rig(World(), tcp_port=0, speed=None) as served:
+        addresses = served.addresses
+        (tmp_path / "our-hardware.toml").write_text(
+            hardware_config(addresses["rate_table"], addresses["generator"], recorded)
+        )
+        ran = subprocess.run(
+            [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
+             "--labgyro-rig", "our-hardware.toml", "test_on_hardware.py"],
+            cwd=tmp_path,
+            input="\n" * 4,  # the operator confirms the manual shaker's safe state
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
+    assert "1 passed, 1 error" in ran.stdout, ran.stdout + ran.stderr
+    assert (
+        "the truth fixture needs the simulated rig; this test runs on our-hardware.toml (replay)"
+        in ran.stdout
+    )
