@@ -1,26 +1,28 @@
-"""The simulated rig for protocol tests: real drivers over pseudo-terminals, one world."""
+"""The simulated rig for protocol tests: labgyro's pytest plugin's (labgyro.testing).
+
+The ``rig`` fixture is the plugin's ``sim_rig`` (real drivers over pseudo-terminals, one
+world; closed, made safe and checked safe after each test); ``simulated_config`` is the
+plugin's configuration with ``[simulation]`` keys overridden.
+"""
+
+import tomllib
 
 import pytest
 
-from labgyro.rig import build_rig
-from labgyro.rig_config import DEFAULT_RIG, parse_rig_config
+from labgyro.testing.config import simulated_config as overridden
 
 
 def simulated_config(**simulation):
-    """The example simulated rig, with ``simulation`` keys overridden (TOML values)."""
-    lines = [
-        line
-        for line in DEFAULT_RIG.read_text().splitlines()
-        if line.split("=")[0].strip() not in simulation
-    ]
-    text = "\n".join(lines) + "\n"
-    for key, value in simulation.items():
-        text = text.replace("[simulation]\n", f"[simulation]\n{key} = {value}\n", 1)
-    return parse_rig_config(text, source="test rig")
+    """The example simulated rig, with ``simulation`` keys overridden (TOML values: text is
+    read as TOML, so ``operator_response_time='"75 s"'``; numbers as they are)."""
+    values = {
+        key: tomllib.loads(f"value = {value}")["value"] if isinstance(value, str) else value
+        for key, value in simulation.items()
+    }
+    return overridden(**values)
 
 
 @pytest.fixture
-def rig():
-    """The default simulated rig (closed, and so made safe, after the test)."""
-    with build_rig(simulated_config()) as built:
-        yield built
+def rig(sim_rig):
+    """The default simulated rig: the plugin's ``sim_rig``."""
+    return sim_rig
