@@ -97,20 +97,20 @@ def test_the_node_is_still_at_rest_and_moves_once_the_table_turns(default_run):
 
 
 def test_the_node_amplitude_grows_with_rate_while_the_split_is_within_the_bandwidth(
+    rig,
     tmp_path,
 ):
     """Below ~ zeta omega / gamma (20 deg/s here) the nodal amplitude grows with the rate."""
     rates = (0.0, 4.0, 8.0, 12.0)
-    with build_rig(simulated_config()) as rig:
-        given = {"rates": ",".join(f"{r:g}" for r in rates)}
-        outcome = run_protocol(get_protocol("rate-linearity"), rig, given, directory=tmp_path)
-        assert outcome.status is RunStatus.COMPLETE, outcome.reason
-        node = outcome.result.summary["node_peak_to_peak"]
-        truth = [model_peak_to_peak(rig, math.radians(r))[1] for r in rates]
-        assert np.all(np.diff(truth) > 0.0)  # the model's trend over these rates
-        assert np.all(np.diff(node) > 0.0)
-        for value, expected in zip(node[1:], truth[1:], strict=True):
-            assert value == pytest.approx(expected, rel=0.005, abs=5.0 * noise_spread(rig))
+    given = {"rates": ",".join(f"{r:g}" for r in rates)}
+    outcome = run_protocol(get_protocol("rate-linearity"), rig, given, directory=tmp_path)
+    assert outcome.status is RunStatus.COMPLETE, outcome.reason
+    node = outcome.result.summary["node_peak_to_peak"]
+    truth = [model_peak_to_peak(rig, math.radians(r))[1] for r in rates]
+    assert np.all(np.diff(truth) > 0.0)  # the model's trend over these rates
+    assert np.all(np.diff(node) > 0.0)
+    for value, expected in zip(node[1:], truth[1:], strict=True):
+        assert value == pytest.approx(expected, rel=0.005, abs=5.0 * noise_spread(rig))
 
 
 def test_linearity_metrics_are_those_of_the_models_amplitudes(default_run):
