@@ -39,8 +39,21 @@ def test_run_gives_the_status_and_results_labgyro_run_json_prints(run, tmp_path)
     )
     report = json.loads(printed.stdout)
     assert stored.status == report["status"] == "complete"
-    assert stored.results == report["results"]
+    assert _same(stored.results, report["results"])
     assert stored.results["natural_frequency_hz"][0] == pytest.approx(10.4, abs=0.02)
+
+
+def _same(ours, theirs) -> bool:
+    """The same mapping: the same keys and texts, numbers to 1e-6. Two runs of one seed
+    differ in their samples' last digits (seen: from 10.7 s into this sweep, by 7e-18 m at
+    most), and a fit's finite-difference standard errors carry that to about 1e-7."""
+    if isinstance(ours, dict) and isinstance(theirs, dict):
+        return ours.keys() == theirs.keys() and all(_same(ours[k], theirs[k]) for k in ours)
+    if isinstance(ours, list) and isinstance(theirs, list):
+        return len(ours) == len(theirs) and all(map(_same, ours, theirs))
+    if isinstance(ours, float) and isinstance(theirs, float):
+        return ours == pytest.approx(theirs, rel=1e-6, abs=1e-300)
+    return type(ours) is type(theirs) and ours == theirs
 
 
 def test_a_run_file_reads_back_its_segments_events_and_samples(run):
